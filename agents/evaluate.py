@@ -379,7 +379,9 @@ def evaluate_one(scenario, controller, seed: int = 0, record: bool = True, env_o
 
     ctrl = make_controller(controller)
     sc = resolve_scenario(scenario)
-    kwargs = {**ctrl.env_kwargs, **dict(env_overrides or {})}
+    # an evaluation episode runs to the end of the scenario's track, however slow the train
+    # (a 5 km/h curve of the envelope takes three minutes): no time limit unless overridden
+    kwargs = {**ctrl.env_kwargs, "max_episode_time_s": None, **dict(env_overrides or {})}
     if vehicle is not None:
         kwargs["vehicle"] = vehicle
     env = gym.make("irw_gym/CoupledBogie-v0", scenario=sc, **kwargs)

@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.controllers import Controller
 from irw_gym.physics.params import GRAVITY_M_S2
 
 #: stiffness schedule over the cant deficiency d [m/s^2]: nodes (d, k_psi / k_psi(eq. 7)) (classical's)
@@ -95,13 +96,7 @@ class FeedbackLaw:
         return f * self.k7 + np.where(np.abs(radial) > 1e-6, -w * tau_pi / safe, 0.0)
 
 
-def _make_base():
-    from agents.controllers import Controller
-
-    return Controller
-
-
-class FeedbackController(_make_base()):
+class FeedbackController(Controller):
     """The sensor-only feedback controller (see the module docstring); ``action_mode`` torque
     (over the eq.-(7) spring) or stiffness (semi-active, no spring)."""
 

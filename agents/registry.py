@@ -35,7 +35,7 @@ from agents.controllers import ClassicalController, Controller, LearnedPolicy, P
 from irw_gym.envs.config import COUPLINGS
 
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
-KINDS = ("passive", "classical", "learned", "custom")
+KINDS = ("passive", "classical", "feedback", "oracle", "learned", "custom")
 
 
 @dataclass(frozen=True)
@@ -166,6 +166,18 @@ def markdown_table() -> str:
 
 
 # ------------------------------------------------------------------------------ built-in --
+def _feedback():
+    from agents import feedback
+
+    return feedback
+
+
+def _passive_best():
+    from agents import passive_best
+
+    return passive_best
+
+
 def _learned(name: str):
     path = PRETRAINED_DIR / f"{name}.zip"
     return (lambda: load_policy(path, name=name)), (lambda: policy_env_kwargs(sb3io.read_policy_file(path).config))
@@ -186,6 +198,16 @@ register_controller("classical_stiffness",
                                                 name="classical_stiffness"),
                     "the same schedule commanded as the coupling stiffness, no passive spring (semi-active)",
                     kind="classical", residual_base=True)
+register_controller("feedback", lambda: _feedback().FeedbackController("torque"),
+                    "sensor-only feedback: PI on each pair's radial error (measured relative yaw - 2 b kappa) over "
+                    "the eq.-(7) spring, with the cant-deficiency stiffness schedule (docs/control.md)",
+                    kind="feedback", residual_base=True)
+register_controller("feedback_stiffness", lambda: _feedback().FeedbackController("stiffness"),
+                    "the same law commanded as the coupling stiffness, no passive spring (semi-active)",
+                    kind="feedback", residual_base=True)
+register_controller("passive_best", lambda: _passive_best().PassiveBest(),
+                    "the best constant k_psi of each scenario, searched with hindsight on its plant "
+                    "(a reference for every passive design, not deployable)", kind="oracle")
 for _name, _what in (("learned_torque", "shipped PPO residual on `classical` (+-3 kN m), torque mode"),
                      ("learned_stiffness", "shipped PPO residual on `classical_stiffness` (+-0.45 x eq. 7), "
                                            "stiffness mode")):

@@ -1,0 +1,45 @@
+# PPO, stiffness mode, residual RL over `feedback_stiffness` (agents/feedback.py, no passive spring),
+# trained on the operating envelope (configs/envelope.yaml: scenario random, plant deviations,
+# per-episode sensor noise, bias and delay). Policy action 0 = feedback_stiffness; the residual's
+# authority is +-0.45 x k_psi(eq. 7) (action_scale 0.3 of the 0 .. 3 x eq. 7 range). The shipped
+# agents/pretrained/learned_stiffness.zip is the median of the seeds run with this file
+# (agents/pretrained/README.md).
+default:
+  algo: ppo
+  policy: MlpPolicy
+  n_envs: 8
+  total_timesteps: 1000000
+  seed: 0
+  checkpoint_freq: 100000
+  torch_threads: 1
+  residual_base: feedback_stiffness
+  action_scale: 0.3
+  normalize:
+    norm_obs: true
+    norm_reward: true
+    clip_obs: 10.0
+  policy_kwargs:
+    net_arch: [128, 128]
+    activation_fn: tanh
+    log_std_init: -1.6
+    ortho_init: true
+  hyperparams:
+    learning_rate: 0.0003
+    n_steps: 512           # x 8 envs = 4096 steps (82 s simulated) per update
+    batch_size: 512
+    n_epochs: 8
+    gamma: 0.995           # 4 s horizon: a flange escape takes about 1 s
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.0
+    vf_coef: 0.5
+    max_grad_norm: 0.5
+irw_gym/CoupledBogie-v0:
+  env_kwargs:
+    scenario: random        # the operating envelope (configs/envelope.yaml)
+    vary_parameters: true   # its plant deviations, told to no controller
+    randomize_sensors: true # per-episode sensor noise, bias and delay
+    action_mode: stiffness
+    coupling: single_axle
+    observation_mode: sensors
+    control_frequency_hz: 50.0
