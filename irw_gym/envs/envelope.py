@@ -345,18 +345,20 @@ class Envelope:
                 pts.append(p)
         return pts
 
-    def design(self, n: int, seed: int) -> list[Scenario]:
-        """The envelope suite: ``n`` Latin-hypercube points (``scipy.stats.qmc``, ``seed``) and
-        the corners, with irregularity seeds from SUITE_SEEDS (disjoint from training's)."""
+    def design(self, n: int, seed: int, corners: bool = True, seeds: tuple[int, int] = SUITE_SEEDS,
+               prefix: str = "env") -> list[Scenario]:
+        """``n`` Latin-hypercube points (``scipy.stats.qmc``, ``seed``) and, with ``corners``, the
+        corners, with irregularity seeds from ``seeds`` (the envelope suite: SUITE_SEEDS,
+        disjoint from training's)."""
         from scipy.stats import qmc
 
         lhs = qmc.LatinHypercube(d=len(self.dims), seed=np.random.default_rng(seed))
-        pts = list(lhs.random(n)) + self.corner_points()
+        pts = list(lhs.random(n)) + (self.corner_points() if corners else [])
         rng = np.random.default_rng(seed + 1)
         out = []
         for i, p in enumerate(pts):
-            label = f"env{i:02d}" if i < n else f"corner{i - n:02d}"
-            out.append(self.scenario_at(np.clip(p, 0.0, 1.0), int(rng.integers(*SUITE_SEEDS)), name=label))
+            label = f"{prefix}{i:02d}" if i < n else f"corner{i - n:02d}"
+            out.append(self.scenario_at(np.clip(p, 0.0, 1.0), int(rng.integers(*seeds)), name=label))
         return out
 
 

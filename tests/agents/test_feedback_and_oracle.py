@@ -1,0 +1,88 @@
+"""The sensor-only feedback controller, the passive_best oracle's search, and the sensor-only rule
+for every deployable controller (it runs with the simulator taken away from it)."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import irw_gym  # noqa: F401
+from agents import registry as R
+from agents.evaluate import evaluate_one
+from agents.feedback import FeedbackController, FeedbackLaw
+from agents.passive_best import PassiveBest, fingerprint, search_best_k
+from irw_gym.physics.scenario import Scenario
+from irw_gym.physics.theory import k_psi_eq7
+
+# the knife edge, shortened: R 200 m, 20 mm cant, 40 km/h (cant deficiency 0.49 m/s^2)
+KNIFE = Scenario(name="knife", track="curve", radius_m=200.0, speed_kmh=40.0, cant_mm=20.0, tangent_m=36.0,
+                 transition_m=30.0, curve_m=60.0, tangent_after_m=25.0)
+SOFT = {"secondary_irw.kx_N_per_m": 96000.0}  # k_sx 20 % below the nominal 120 kN/m
+
+
+def _wear(scenario, ctrl):
+    return evaluate_one(scenario, ctrl, record=False)["totals"]["wear_number_total_N"]
+
+
+def test_feedback_holds_radial_steering_where_eq7_falls_off_its_knife_edge():
+    plant = KNIFE.replace(vehicle_overrides=SOFT)
+    eq7, fb = _wear(plant, "coupled_eq7"), _wear(plant, FeedbackController())
+    assert eq7 > 2000.0  # eq. 7 of the nominal vehicle on the softer plant: flange running
+    assert fb < 0.1 * eq7
+    # and on the nominal vehicle it is eq. 7 (within the evaluation's 5 % + 20 N)
+    assert _wear(KNIFE, FeedbackController()) <= 1.05 * _wear(KNIFE, "coupled_eq7") + 20.0
+
+
+def test_feedback_law_integrates_the_radial_error_on_curves_only():
+    law = FeedbackLaw(b_m=[0.9, 0.9], k7_N_m_per_rad=[4.335e5, 4.335e5], dt_s=0.02)
+    kappa = np.array([1 / 200.0, 0.0])  # pair I in a curve, pair II on tangent
+    dpsi = 2 * 0.9 * kappa + np.array([1e-3, 1e-3])  # 1 mrad more than radial on both
+    tau1 = law.torque(dpsi, kappa, np.zeros(2), 11.0)
+    tau2 = law.torque(dpsi, kappa, np.zeros(2), 11.0)
+    assert tau1[0] < 0 and tau2[0] < tau1[0]  # against the error, growing with its integral
+    assert tau1[1] == tau2[1] == 0.0  # no PI on tangent track: the eq.-(7) spring alone
+    np.testing.assert_allclose(tau1[0], -1e5 * 1e-3 - 5e5 * 1e-3 * 0.02)
+
+
+def test_search_finds_a_sharp_optimum_a_grid_would_miss():
+    def score(k):  # the knife edge's shape: a dip 3 % wide at 0.8 k7 on a slope toward it
+        x = abs(k / 1e5 - 0.8)
+        return 0.1 if x < 0.015 else 1.0 + x
+
+    k, s, seen = search_best_k(score, 1e5, grid=(0.0, 0.5, 0.75, 0.85, 1.0, 2.0), refine_steps=8)
+    assert s == 0.1 and abs(k / 1e5 - 0.8) < 0.015 and len(seen) <= 14
+
+
+def test_passive_best_searches_the_plant_and_uses_its_table():
+    plant = KNIFE.replace(vehicle_overrides=SOFT)
+    k7 = k_psi_eq7()
+    env = gym.make("irw_gym/CoupledBogie-v0", scenario=plant, **PassiveBest(table={}).env_kwargs)
+    env.reset(seed=0)
+    ctrl = PassiveBest(table={fingerprint(env.unwrapped.episode.scenario, "three_car"): 0.8 * k7})
+    ctrl.bind(env)
+    assert ctrl.source == "table" and env.unwrapped.sim.k_spring == pytest.approx(0.8 * k7)
+    off = PassiveBest(table={}, search=False)
+    with pytest.raises(ValueError, match="not in the stored table"):
+        off.bind(env)
+
+
+@pytest.mark.parametrize("name", [n for n in R.controller_names() if R.controller_spec(n).kind in
+                                  ("classical", "feedback", "learned")])
+def test_deployable_controllers_run_without_the_simulator(name):
+    """Every deployable controller binds and acts through an episode while the env's simulator is
+    hidden from it (the env steps with it, the controller never sees it)."""
+    ctrl = R.make_controller(name)
+    env = gym.make("irw_gym/CoupledBogie-v0", scenario="paper_curve_short", **ctrl.env_kwargs)
+    u = env.unwrapped
+    obs, _ = env.reset(seed=0)
+    for step in range(60):
+        sim, u.sim = u.sim, None
+        try:
+            if step == 0:
+                ctrl.bind(env)
+            a, _ = ctrl.predict(obs)
+        finally:
+            u.sim = sim
+        obs, _, term, trunc, _ = env.step(a)
+        assert not (term or trunc)
