@@ -5,7 +5,7 @@ envelope's unit cube plus its corners (irw_gym.envs.envelope.Envelope.design), r
 readable values. Irregularity seeds come from [2^30, 2^31 - 1), disjoint from the training
 sampler's [0, 2^30).
 
-    python scripts/make_envelope_suite.py [--n 60] [--seed 2026] [--out PATH] [--force]
+    python scripts/make_envelope_suite.py [--n 44] [--seed 2026] [--out PATH] [--force]
 """
 from __future__ import annotations
 
@@ -55,7 +55,7 @@ def entry(sc: Scenario) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--n", type=int, default=60, help="Latin-hypercube points (the corners come on top)")
+    ap.add_argument("--n", type=int, default=44, help="Latin-hypercube points (the corners come on top)")
     ap.add_argument("--seed", type=int, default=2026, help="seed of the design")
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--force", action="store_true", help="replace the suite file")

@@ -58,9 +58,9 @@ def test_speed_keeps_the_cant_deficiency_inside_its_range():
 
 def test_design_is_space_filling_with_corners_and_disjoint_seeds():
     e = default_envelope()
-    d1, d2 = e.design(60, 2026), e.design(60, 2026)
-    assert d1 == d2 and len(d1) == 60 + len(e.corner_points())
-    design = d1[:60]
+    d1, d2 = e.design(44, 2026), e.design(44, 2026)
+    assert d1 == d2 and len(d1) == 44 + len(e.corner_points()) >= 60
+    design = d1[:44]
     assert {s.track for s in design} == {"curve", "s-curve", "tangent"}
     curves = [s for s in design if s.track != "tangent"]
     # Latin hypercube: every tenth of the log-radius range holds a design point of some curve
@@ -70,7 +70,7 @@ def test_design_is_space_filling_with_corners_and_disjoint_seeds():
     for s in d1:
         if s.irregularity != "none":
             assert SUITE_SEEDS[0] <= s.seed < SUITE_SEEDS[1] and not TRAINING_SEEDS[0] <= s.seed < TRAINING_SEEDS[1]
-    corners = d1[60:]
+    corners = d1[44:]
     assert min(s.radius_m for s in corners if s.track == "curve") == pytest.approx(80.0)
     defs = [(s.speed_kmh / 3.6) ** 2 / s.radius_m - 9.81 * s.cant_mm / 1500.0 for s in corners if s.track == "curve"]
     assert min(defs) < -0.9 and max(defs) > 0.9
@@ -82,7 +82,7 @@ def test_shipped_suite_is_the_design_of_the_shipped_envelope():
     suite = yaml.safe_load(SUITE.read_text())
     entries = suite["scenarios"]
     assert len(entries) >= 60
-    design = default_envelope().design(60, 2026)
+    design = default_envelope().design(44, 2026)
     assert [e["name"] for e in entries] == [s.name for s in design]
     for e, s in zip(entries, design):
         sc = Scenario.from_dict(e)
