@@ -44,6 +44,9 @@ class ParameterOverrides(dict):
     def __hash__(self) -> int:  # type: ignore[override]
         return hash(tuple(sorted(self.items())))
 
+    def __reduce__(self):  # pickle (process pools) without the read-only item assignment
+        return (type(self), (list(self.items()),))
+
 
 def _check_overrides(overrides: Any) -> Mapping[str, float] | None:
     """``vehicle_overrides`` as a read-only mapping of dotted parameter paths to numbers, each

@@ -28,6 +28,15 @@ def test_overrides_are_checked_against_the_parameter_tree():
     assert hash(sc) == hash(Scenario(vehicle_overrides=dict(SOFT)))
 
 
+def test_pickle_round_trip():
+    """Scenarios travel to worker processes (irw-eval --workers, the passive_best search)."""
+    import pickle
+
+    sc = Scenario(vehicle_overrides=SOFT, friction=0.2)
+    back = pickle.loads(pickle.dumps(sc))
+    assert back == sc and dict(back.vehicle_overrides) == SOFT and hash(back) == hash(sc)
+
+
 def test_yaml_round_trip(tmp_path):
     p = tmp_path / "soft.yaml"
     p.write_text(yaml.safe_dump(Scenario(name="soft", friction=0.2, vehicle_overrides=SOFT).to_dict()))
