@@ -1,0 +1,79 @@
+#!/usr/bin/env python
+"""Learning curves over seeds: the training reward and the validation envelope score against
+timesteps, mean +- sd over the seeds of each action mode, from the runs' validation.jsonl
+(agents/validation.py). Writes docs/figures/learning_curves.png (refuses to overwrite without
+--force) and prints the table of the last evaluation.
+
+    python scripts/learning_curves.py --runs torque=runs/env_torque_s0,runs/env_torque_s1,... \\
+                                      --runs stiffness=runs/env_stiffness_s0,... [--out PATH] [--force]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+OUT = Path(__file__).resolve().parents[1] / "docs" / "figures" / "learning_curves.png"
+
+
+def read(run: Path) -> list[dict]:
+    p = run / "validation.jsonl"
+    if not p.is_file():
+        raise SystemExit(f"learning_curves: error: {p} not found (a run of irw-train with a validation section)")
+    return [json.loads(line) for line in p.read_text().splitlines() if line.strip()]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--runs", action="append", required=True, help="MODE=RUN_DIR,RUN_DIR,... (repeatable)")
+    ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument("--force", action="store_true")
+    args = ap.parse_args(argv)
+    from irw_gym.cli.outputs import OutputError, atomic_path, check_output_file
+
+    try:
+        check_output_file(args.out, args.force, "--out")
+    except OutputError as exc:
+        print(f"learning_curves: error: {exc}", file=sys.stderr)
+        return 2
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_r, ax_s) = plt.subplots(1, 2, figsize=(11, 4))
+    print("| mode | seeds | timesteps | validation score (mean +- sd) | training episode reward (mean +- sd) |")
+    print("|---|---|---|---|---|")
+    for spec in args.runs:
+        mode, _, dirs = spec.partition("=")
+        runs = [read(Path(d)) for d in dirs.split(",") if d]
+        n = min(len(r) for r in runs)
+        t = np.array([r[i]["timesteps"] for i in range(n) for r in runs[:1]])
+        score = np.array([[r[i]["score_mean"] for i in range(n)] for r in runs])
+        rew = np.array([[np.nan if r[i]["train_episode_reward_mean"] is None else r[i]["train_episode_reward_mean"]
+                         for i in range(n)] for r in runs])
+        for ax, y in ((ax_r, rew), (ax_s, score)):
+            m, s = np.nanmean(y, axis=0), np.nanstd(y, axis=0)
+            line, = ax.plot(t, m, marker="o", label=f"{mode} ({len(runs)} seeds)")
+            ax.fill_between(t, m - s, m + s, color=line.get_color(), alpha=0.2)
+        print(f"| {mode} | {len(runs)} | {int(t[-1])} | {score[:, -1].mean():.3f} +- {score[:, -1].std():.3f} | "
+              f"{np.nanmean(rew[:, -1]):.0f} +- {np.nanstd(rew[:, -1]):.0f} |")
+    ax_r.set(xlabel="timesteps", ylabel="training episode reward (last episodes)", title="reward")
+    ax_s.set(xlabel="timesteps", ylabel="composite score, validation scenarios (lower is better)",
+             title="envelope score (validation)")
+    for ax in (ax_r, ax_s):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("Learning curves, mean +- sd over seeds (timestep 0: the residual base alone)")
+    fig.tight_layout()
+    with atomic_path(args.out) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
