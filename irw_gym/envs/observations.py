@@ -1,11 +1,14 @@
 """The declarative observation table: one list of blocks generates the observation space,
 ``observation_structure``, the scales and the values, so that they cannot drift apart.
 
-A block is (name, size, scale, unit, kind, reader, doc). ``size`` is an integer or a count
-of the vehicle's layout (:data:`SIZES`: ``"couplings"``, ``"irw"`` wheelsets,
+A block is (name, size, scale, unit, kind, reader, doc, channel). ``size`` is an integer or a
+count of the vehicle's layout (:data:`SIZES`: ``"couplings"``, ``"irw"`` wheelsets,
 ``"irw_wheels"``, ``"wheelsets"``); ``reader(ctx)`` returns the block's physical values
-(vectorised, one call per block and step) from an :class:`ObsContext`; the observation
-entry is value / scale, clipped to +-:data:`OBS_BOUND`. ``kind``:
+(vectorised) from an :class:`ObsContext`; the observation entry is value / scale, clipped to
++-:data:`OBS_BOUND`. ``channel`` (optional) names the channel of
+:class:`irw_gym.physics.readout.StateReadout` that holds exactly the reader's values: the
+built-in blocks are gathered from the one buffer the readout fills per step (one compiled
+call for all of them), a block without a channel is read by calling its reader. ``kind``:
 
 * ``sensor``: measured on the vehicle; Gaussian noise (``sensor_noise_std``, scaled units)
   and a delay of ``sensor_delay_steps`` control steps;
@@ -21,11 +24,15 @@ reader should be a module-level function so that envs pickle (SubprocVecEnv, dee
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
 import numpy as np
 from gymnasium import spaces
+from numba import njit
+
+from irw_gym.physics.readout import StateReadout
 
 OBS_BOUND = 10.0  # every observation entry is clipped to [-OBS_BOUND, OBS_BOUND] (scaled units)
 PREVIEW_DISTANCES_M = (5.0, 10.0, 20.0)  # curvature preview ahead of the first coupling [m]
@@ -44,14 +51,41 @@ SIZES: dict[str, Callable[[Any], int]] = {
 }
 
 
+class WheelQuantities(Mapping):
+    """``sim.wheel_quantities()`` of the state it was made for, computed on first access (a
+    step whose readers and terms use only readout channels never computes it)."""
+
+    __slots__ = ("_sim", "_d")
+
+    def __init__(self, sim) -> None:
+        self._sim = sim
+        self._d = None
+
+    def _get(self) -> dict:
+        if self._d is None:
+            self._d = self._sim.wheel_quantities()
+        return self._d
+
+    def __getitem__(self, key):
+        return self._get()[key]
+
+    def __iter__(self):
+        return iter(self._get())
+
+    def __len__(self) -> int:
+        return len(self._get())
+
+
 class ObsContext:
     """What readers see: the simulator and the per-episode indices (set at reset), the
-    per-step wheel quantities (:meth:`refresh`, after every physics advance) and the previous
-    action (set by the env every step).
+    per-step readout of the state (:meth:`refresh`, after every physics advance) and the
+    previous action (set by the env every step).
 
-    sim: the Simulator; wq: ``sim.wheel_quantities()`` of the current state; irw: indices
-    of the IRW wheelsets; front, rear: wheelset indices of each coupling's two bogies;
-    prev_action: the last clipped action (zeros after reset).
+    sim: the Simulator; q: the :class:`~irw_gym.physics.readout.StateReadout` buffer of the
+    current state (``readout.slices`` names its channels; :meth:`channel`); wq:
+    ``sim.wheel_quantities()`` of the current state (computed on first use); irw: indices of the
+    IRW wheelsets; front, rear: wheelset indices of each coupling's two bogies; prev_action:
+    the last clipped action (zeros after reset).
     """
 
     def __init__(self, sim, layout) -> None:
@@ -60,14 +94,23 @@ class ObsContext:
         self.front = np.array([c.front_wheelset for c in layout.couplings], dtype=np.int64)
         self.rear = np.array([c.rear_wheelset for c in layout.couplings], dtype=np.int64)
         self.preview = np.asarray(PREVIEW_DISTANCES_M, dtype=np.float64)
+        self.readout = StateReadout(sim, self.preview, irw=self.irw, couplings=np.stack([self.front, self.rear], axis=-1))
+        self.q: np.ndarray | None = None
         self.wq: Mapping[str, np.ndarray] = {}
         self.prev_action = np.zeros(layout.n_couplings)
         self._coupling_s = None
 
-    def refresh(self, wq: Mapping[str, np.ndarray]) -> None:
-        """A new state: its ``sim.wheel_quantities()``; per-state caches are cleared."""
-        self.wq = wq
+    def refresh(self, wq: Mapping[str, np.ndarray] | None = None) -> None:
+        """A new state: read every readout channel (one compiled call); ``wq`` if the caller
+        has ``sim.wheel_quantities()`` already (else it is computed on first use); per-state
+        caches are cleared."""
+        self.q = self.readout.read()
+        self.wq = wq if wq is not None else WheelQuantities(self.sim)
         self._coupling_s = None
+
+    def channel(self, name: str) -> np.ndarray:
+        """The values of readout channel ``name`` in the current state (a view of :attr:`q`)."""
+        return self.q[self.readout.slices[name]]
 
     def coupling_s(self) -> np.ndarray:
         """Arc length of each coupling's centre (mean of its two wheelsets) [m] (once per state)."""
@@ -86,6 +129,7 @@ class ObsBlock:
     kind: str
     reader: Callable[[ObsContext], Any]
     doc: str
+    channel: str | None = None  # the StateReadout channel equal to reader(ctx), if any
 
     def n(self, layout) -> int:
         return self.size if isinstance(self.size, int) else SIZES[self.size](layout)
@@ -174,42 +218,43 @@ def _actuator_torque(c: ObsContext):
 
 OBSERVATION_BLOCKS: list[ObsBlock] = [
     ObsBlock("coupling_relative_yaw", "couplings", 0.02, "rad", "sensor", _coupling_relative_yaw,
-             "relative yaw of the two frames of each coupling (front - rear)"),
+             "relative yaw of the two frames of each coupling (front - rear)", "coupling_yaw"),
     ObsBlock("frame_car_relative_yaw", "irw", 0.05, "rad", "sensor", _frame_car_relative_yaw,
-             "yaw of each IRW frame relative to its car body"),
+             "yaw of each IRW frame relative to its car body", "frame_car_yaw"),
     ObsBlock("frame_yaw_rate", "irw", 0.2, "rad/s", "sensor", _frame_yaw_rate,
-             "yaw rate of each IRW frame (gyroscope)"),
+             "yaw rate of each IRW frame (gyroscope)", "frame_yaw_rate"),
     ObsBlock("frame_lateral_acceleration", "irw", 2.0, "m/s^2", "sensor", _frame_lateral_acceleration,
-             "lateral acceleration of each IRW frame (accelerometer, gravity incl.)"),
+             "lateral acceleration of each IRW frame (accelerometer, gravity incl.)", "frame_lateral_acceleration"),
     ObsBlock("wheel_speed_difference", "irw", 0.5, "rad/s", "sensor", _wheel_speed_difference,
-             "wheel speed difference left - right of each IRW wheelset (tachometers)"),
+             "wheel speed difference left - right of each IRW wheelset (tachometers)", "wheel_speed_difference"),
     ObsBlock("lateral_displacement_sensor", "irw", 0.01, "m", "sensor", _lateral_displacement_sensor,
-             "lateral displacement of each IRW wheelset to the rails (+ left)"),
-    ObsBlock("speed", 1, 20.0, "m/s", "sensor", _speed, "vehicle speed"),
+             "lateral displacement of each IRW wheelset to the rails (+ left)", "irw_lateral"),
+    ObsBlock("speed", 1, 20.0, "m/s", "sensor", _speed, "vehicle speed", "speed"),
     ObsBlock("curvature", "couplings", 0.01, "1/m", "track", _curvature,
-             "track curvature at each coupling (+ left), track database"),
-    ObsBlock("cant", "couplings", 0.1, "rad", "track", _cant, "track cant angle at each coupling (+ left curve)"),
+             "track curvature at each coupling (+ left), track database", "coupling_curvature"),
+    ObsBlock("cant", "couplings", 0.1, "rad", "track", _cant, "track cant angle at each coupling (+ left curve)",
+             "coupling_cant"),
     ObsBlock("curvature_preview", len(PREVIEW_DISTANCES_M), 0.01, "1/m", "track", _curvature_preview,
-             "curvature preview 5, 10, 20 m ahead of the first coupling"),
+             "curvature preview 5, 10, 20 m ahead of the first coupling", "preview_curvature"),
     ObsBlock("previous_action", "couplings", 1.0, "-", "action", _previous_action, "previous action (after clipping)"),
     ObsBlock("attack_angle", "wheelsets", 0.01, "rad", "privileged", _attack_angle,
-             "angle of attack of every wheelset (paper's sign)"),
+             "angle of attack of every wheelset (paper's sign)", "attack_angle"),
     ObsBlock("lateral_displacement", "wheelsets", 0.01, "m", "privileged", _lateral_displacement,
-             "lateral displacement of every wheelset"),
+             "lateral displacement of every wheelset", "lateral"),
     ObsBlock("lateral_velocity", "wheelsets", 0.1, "m/s", "privileged", _lateral_velocity,
-             "lateral velocity of every wheelset"),
+             "lateral velocity of every wheelset", "lateral_velocity"),
     ObsBlock("yaw_relative", "wheelsets", 0.01, "rad", "privileged", _yaw_relative,
-             "yaw of every wheelset relative to the track tangent"),
+             "yaw of every wheelset relative to the track tangent", "yaw_relative"),
     ObsBlock("wear_number", "irw", WEAR_SCALE_N, "N", "privileged", _wear_number,
-             "wear number T_gamma of each IRW wheelset (sum of both wheels)"),
+             "wear number T_gamma of each IRW wheelset (sum of both wheels)", "irw_wear"),
     ObsBlock("Y_over_Q", "irw_wheels", 1.0, "-", "privileged", _y_over_q,
-             "Y/Q of the IRW wheels (first IRW wheelset left, right, next ...)"),
+             "Y/Q of the IRW wheels (first IRW wheelset left, right, next ...)", "irw_Y_over_Q"),
     ObsBlock("flange_contact", "irw_wheels", 1.0, "-", "privileged", _flange_contact,
-             "flange-contact flags of the IRW wheels (same order)"),
+             "flange-contact flags of the IRW wheels (same order)", "irw_flange"),
     ObsBlock("coupling_torque", "couplings", TORQUE_SCALE_NM, "N m", "privileged", _coupling_torque,
-             "total coupling torque (spring + actuator) of each coupling"),
+             "total coupling torque (spring + actuator) of each coupling", "coupling_torque"),
     ObsBlock("actuator_torque", "couplings", TORQUE_SCALE_NM, "N m", "privileged", _actuator_torque,
-             "actuator torque of each coupling (after lag and limit)"),
+             "actuator torque of each coupling (after lag and limit)", "actuator_torque"),
 ]
 
 
@@ -251,20 +296,35 @@ class ObservationTable:
             if self.blocks else np.zeros(0)
         self.n_sensor = sum(n for b, n in zip(self.blocks, self.sizes) if b.kind == "sensor")
         self.space = spaces.Box(-OBS_BOUND, OBS_BOUND, (self.size,), np.float32)
-        # per-block (reader, slice) of the sensor part and of the rest
-        self._sensor = [(b.reader, self.structure[b.name]) for b in self.blocks if b.kind == "sensor"]
-        self._rest = [(b.reader, _shift(self.structure[b.name], self.n_sensor))
-                      for b in self.blocks if b.kind != "sensor"]
+        # per-block (block, slice) of the sensor part and of the rest
+        self._sensor = [(b, self.structure[b.name]) for b in self.blocks if b.kind == "sensor"]
+        self._rest = [(b, _shift(self.structure[b.name], self.n_sensor)) for b in self.blocks if b.kind != "sensor"]
         self._sensor_scale = self.scale[:self.n_sensor]
         self._rest_scale = self.scale[self.n_sensor:]
+        self._plans: dict = {}
 
     def sensors(self, ctx: ObsContext) -> np.ndarray:
         """Scaled sensor channels (before noise and delay)."""
-        return _read(self._sensor, ctx, self.n_sensor) / self._sensor_scale
+        return self._values(ctx, self._sensor, self.n_sensor) / self._sensor_scale
 
     def rest(self, ctx: ObsContext) -> np.ndarray:
         """Scaled track, action and privileged channels (exact, undelayed)."""
-        return _read(self._rest, ctx, self.size - self.n_sensor) / self._rest_scale
+        return self._values(ctx, self._rest, self.size - self.n_sensor) / self._rest_scale
+
+    def _values(self, ctx: ObsContext, part, n: int) -> np.ndarray:
+        """The physical values of one part: blocks with a readout channel gathered from
+        ``ctx.q`` in one ``take``, the others from their readers."""
+        if ctx.q is None:  # not refreshed: every block from its reader
+            return _read(part, ctx, n)
+        key = (id(part), ctx.readout.key)
+        plan = self._plans.get(key)
+        if plan is None:
+            plan = self._plans[key] = _plan(part, n, ctx.readout)
+        idx, calls = plan
+        out = ctx.q.take(idx)
+        for b, sl in calls:
+            out[sl] = b.reader(ctx)
+        return out
 
     def rows(self, layout=None) -> list[dict]:
         """One row per block: name, slice, size, scale, unit, kind, doc (for documentation)."""
@@ -291,6 +351,54 @@ def _shift(sl: slice, by: int) -> slice:
 
 def _read(parts, ctx: ObsContext, n: int) -> np.ndarray:
     out = np.empty(n)
-    for reader, sl in parts:
-        out[sl] = reader(ctx)
+    for b, sl in parts:
+        out[sl] = b.reader(ctx)
     return out
+
+
+def _plan(parts, n: int, readout: StateReadout):
+    """(gather index into the readout buffer, blocks read by their readers) of one part."""
+    idx = np.zeros(n, dtype=np.int64)
+    calls = []
+    for b, sl in parts:
+        ch = readout.slices.get(b.channel) if b.channel is not None else None
+        if b.channel is not None and ch is None:
+            raise ValueError(f"observation block {b.name!r}: unknown readout channel {b.channel!r}; "
+                             f"known: {list(readout.slices)}")
+        if ch is None:
+            calls.append((b, sl))
+            continue
+        if ch.stop - ch.start != sl.stop - sl.start:
+            raise ValueError(f"observation block {b.name!r} has {sl.stop - sl.start} entries, its readout channel "
+                             f"{b.channel!r} {ch.stop - ch.start}")
+        idx[sl] = np.arange(ch.start, ch.stop)
+    return idx, tuple(calls)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+def make_finite(x, bound):
+    """In place: ``np.nan_to_num(x, nan=0.0, posinf=bound, neginf=-bound)``."""
+    for i in range(x.shape[0]):
+        v = x[i]
+        if math.isnan(v):
+            x[i] = 0.0
+        elif v == math.inf:
+            x[i] = bound
+        elif v == -math.inf:
+            x[i] = -bound
+
+
+@njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+def assemble(sensors, rest, bound, out):
+    """``out[:] = clip(nan_to_num(concatenate([sensors, rest])), -bound, bound)`` cast to out's
+    float32 (nan -> 0, +-inf -> +-bound), the observation vector."""
+    ns = sensors.shape[0]
+    for i in range(ns + rest.shape[0]):
+        v = sensors[i] if i < ns else rest[i - ns]
+        if math.isnan(v):
+            v = 0.0
+        elif v > bound:
+            v = bound
+        elif v < -bound:
+            v = -bound
+        out[i] = v

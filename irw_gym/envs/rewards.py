@@ -12,6 +12,12 @@ function::
 
 Terms marked ``physical`` (the default) are 0 on a step whose simulation diverged (its
 physical quantities are not trustworthy); a non-finite term counts 0.
+
+The built-in terms have a compiled twin (:func:`builtin_terms`, one numba call on the
+readout buffer of the step, :class:`irw_gym.physics.readout.StateReadout`) that gives the
+values of their functions bit for bit; :func:`compute_terms` uses it when the context
+carries the readout (``RewardContext.state``) and the registered function is the built-in
+one. A term registered under a built-in name replaces it (its own function is called).
 """
 
 from __future__ import annotations
@@ -21,6 +27,10 @@ from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
 import numpy as np
+from numba import njit
+
+from irw_gym.physics import readout as _ro
+from irw_gym.physics.readout import np_sum
 
 WEAR_REF_N = 500.0  # wear number T_gamma of one IRW wheelset (both wheels) counted as 1 [N]
 ATTACK_REF_RAD = 0.010  # angle of attack counted as 1 in the squared term [rad]
@@ -35,7 +45,9 @@ class RewardContext:
 
     sim: the simulator; wq: its ``wheel_quantities()`` of this step; irw: indices of the IRW
     wheelsets; action / prev_action: this and the previous (clipped) action; torque_ref_Nm:
-    the actuator torque limit; failed: the step terminates by derailment or divergence.
+    the actuator torque limit; failed: the step terminates by derailment or divergence;
+    state: the env's :class:`irw_gym.envs.observations.ObsContext` of this step (its readout
+    buffer ``q``), or None (every term from its function).
     """
 
     sim: Any
@@ -45,6 +57,7 @@ class RewardContext:
     prev_action: np.ndarray
     torque_ref_Nm: float
     failed: bool
+    state: Any = None
 
 
 @dataclass(frozen=True)
@@ -103,9 +116,14 @@ def resolve_weights(reward_weights: Mapping[str, float] | None, overrides: Mappi
 
 def compute_terms(ctx: RewardContext, diverged: bool) -> dict[str, float]:
     """Every registered term of one step (0 for physical terms on a diverged step, 0 if non-finite)."""
+    pre = builtin_terms(ctx) if ctx.state is not None else None
     out = {}
     for k, t in REWARD_TERMS.items():
-        v = 0.0 if (diverged and t.physical) else float(t.fn(ctx))
+        if diverged and t.physical:
+            v = 0.0
+        else:
+            j = _COMPILED.get(t.fn) if pre is not None else None
+            v = float(pre[j]) if j is not None else float(t.fn(ctx))
         out[k] = v if math.isfinite(v) else 0.0
     return out
 
@@ -155,3 +173,68 @@ def _action_rate(c: RewardContext) -> float:
 @reward_term("derailment", 100.0, "-1 on the step that terminates by derailment or divergence", physical=False)
 def _derailment(c: RewardContext) -> float:
     return -1.0 if c.failed else 0.0
+
+
+# ------------------------------------------------------------------- the compiled twin -----
+#: the built-in term functions computed by :func:`builtin_terms`, by their index in its result
+_COMPILED = {fn: j for j, fn in enumerate((_wear, _attack, _lateral, _flange, _effort, _power, _action_rate))}
+_CH = _ro.CHANNEL_INDEX
+_IRW_WEAR, _ALPHA, _LAT, _IRW_FLANGE = _CH["irw_wear"], _CH["attack_angle"], _CH["lateral"], _CH["irw_flange"]
+_ACT, _RATE = _CH["actuator_torque"], _CH["coupling_yaw_rate"]
+
+
+def builtin_terms(ctx: RewardContext) -> np.ndarray:
+    """The built-in terms wear, attack_angle, lateral_displacement, flange_contact,
+    actuator_effort, actuator_power, action_rate of one step from its readout (``ctx.state``),
+    in this order: the values of their functions, bit for bit."""
+    st = ctx.state
+    out = np.empty(len(_COMPILED))
+    _terms_kernel(st.q, st.readout.offsets, ctx.irw, np.asarray(ctx.action, dtype=np.float64),
+                  np.asarray(ctx.prev_action, dtype=np.float64), float(ctx.torque_ref_Nm), ATTACK_REF_RAD**2,
+                  LATERAL_REF_M**2, WEAR_REF_N, POWER_REF_W,
+                  np.empty(max(len(ctx.irw), np.shape(ctx.action)[0], 1)), out)
+    return out
+
+
+def _compile_terms_kernel(source_tag: str):
+    @njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+    def terms_kernel(q, off, irw, action, prev, torque_ref, attack_ref2, lateral_ref2, wear_ref, power_ref, tmp, out):
+        """The term functions above written out on the readout buffer ``q`` (channel offsets
+        ``off``): np.mean = np_sum / n, x ** 2 = x * x, the same operations in the same order."""
+        _tag = source_tag  # noqa: F841 (part of the cache key: np_sum and the channel layout live in readout.py)
+        _fill_terms(q, off, irw, action, prev, torque_ref, attack_ref2, lateral_ref2, wear_ref, power_ref, tmp, out)
+
+    return terms_kernel
+
+
+@njit(nogil=True, error_model="numpy", _nrt=False)
+def _fill_terms(q, off, irw, action, prev, torque_ref, attack_ref2, lateral_ref2, wear_ref, power_ref, tmp, out):
+    ni = irw.shape[0]
+    nc = action.shape[0]
+    out[0] = -(np_sum(q, off[_IRW_WEAR], ni) / ni) / wear_ref
+    for j in range(ni):
+        a = q[off[_ALPHA] + irw[j]]
+        tmp[j] = a * a
+    out[1] = -(np_sum(tmp, 0, ni) / ni) / attack_ref2
+    for j in range(ni):
+        y = q[off[_LAT] + irw[j]]
+        tmp[j] = y * y
+    out[2] = -(np_sum(tmp, 0, ni) / ni) / lateral_ref2
+    for j in range(ni):
+        o = off[_IRW_FLANGE] + 2 * j
+        tmp[j] = 1.0 if (q[o] > 0.0 or q[o + 1] > 0.0) else 0.0
+    out[3] = -(np_sum(tmp, 0, ni) / ni)
+    for c in range(nc):
+        u = q[off[_ACT] + c] / torque_ref
+        tmp[c] = u * u
+    out[4] = -(np_sum(tmp, 0, nc) / nc)
+    for c in range(nc):
+        tmp[c] = abs(q[off[_ACT] + c] * q[off[_RATE] + c])
+    out[5] = -(np_sum(tmp, 0, nc) / nc) / power_ref
+    for c in range(nc):
+        d = action[c] - prev[c]
+        tmp[c] = d * d
+    out[6] = -(np_sum(tmp, 0, nc) / nc) / 4.0
+
+
+_terms_kernel = _compile_terms_kernel(_ro.source_tag("readout.py", "contact.py"))

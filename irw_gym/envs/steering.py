@@ -27,6 +27,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; must precede th
 import gymnasium as gym
 import numpy as np
 
+from irw_gym.physics.readout import CHANNEL_INDEX
 from irw_gym.physics.simulator import Simulator
 from irw_gym.physics.vehicles import vehicle_layout
 
@@ -34,8 +35,11 @@ from . import rewards as _rw
 from . import scenarios as _sc
 from .actions import make_action_type
 from .config import RENDER_MODES, EnvConfig
-from .observations import OBS_BOUND, ObsContext, ObservationTable
+from .observations import OBS_BOUND, ObsContext, ObservationTable, assemble, make_finite
 from .termination import Termination
+
+# readout channels the step reads by index (termination)
+_S, _YQ_MAX, _LAT_MAX = (CHANNEL_INDEX[k] for k in ("s", "max_Y_over_Q", "max_abs_lateral"))
 
 # names kept for users of the flat module (the registries own them)
 REWARD_TERMS = tuple(_rw.REWARD_TERMS)
@@ -324,7 +328,7 @@ class CoupledBogieEnv(gym.Env):
         self.termination.reset(sim)
         self._ctx = ObsContext(sim, self.layout)
         self._buffer: deque = deque(maxlen=self._delay + 1)
-        self._ctx.refresh(sim.wheel_quantities())  # per-wheel quantities of the current state (one read per step)
+        self._ctx.refresh()  # every quantity of the current state in one compiled read (once per step)
         first = self._measure()
         for _ in range(self._delay + 1):
             self._buffer.append(first)
@@ -346,10 +350,11 @@ class CoupledBogieEnv(gym.Env):
         sim, ctx = self.sim, self._ctx
         sim.set_command(self.action_type.to_physical(a))
         sim.step(self.n_substeps)
-        ctx.refresh(sim.wheel_quantities())
-        out = self.termination.check(sim, ctx.wq)
+        ctx.refresh()
+        q, off = ctx.q, ctx.readout.offsets
+        out = self.termination.check_values(sim, float(q[off[_S]]), float(q[off[_YQ_MAX]]), float(q[off[_LAT_MAX]]))
         rctx = _rw.RewardContext(sim, ctx.wq, ctx.irw, a, ctx.prev_action, sim.params.coupling.torque_limit_Nm,
-                                 out.terminated)
+                                 out.terminated, ctx)
         terms = _rw.compute_terms(rctx, diverged=sim.diverged)
         reward = _rw.total(terms, self.reward_weights)
         ctx.prev_action = a
@@ -367,24 +372,29 @@ class CoupledBogieEnv(gym.Env):
     # ------------------------------------------------------------------ observation -------
     def _measure(self) -> np.ndarray:
         """Scaled sensor channels (with noise) at the current time."""
-        x = self.obs_table.sensors(self._ctx)
+        x = self.obs_table.sensors(self._ctx)  # a fresh array
         if self._noise_std > 0.0:
-            x = x + self.np_random.normal(0.0, self._noise_std, size=x.shape)
+            x += self.np_random.normal(0.0, self._noise_std, size=x.shape)
         if self._bias is not None:
-            x = x + self._bias
-        return np.nan_to_num(x, nan=0.0, posinf=OBS_BOUND, neginf=-OBS_BOUND)
+            x += self._bias
+        make_finite(x, OBS_BOUND)  # nan -> 0, +-inf -> +-OBS_BOUND
+        return x
 
     def _observation(self) -> np.ndarray:
-        obs = np.concatenate([self._buffer[0], self.obs_table.rest(self._ctx)])
-        obs = np.nan_to_num(obs, nan=0.0, posinf=OBS_BOUND, neginf=-OBS_BOUND)
-        return np.clip(obs, -OBS_BOUND, OBS_BOUND).astype(np.float32)
+        """The delayed sensors and the rest, non-finite values replaced, clipped to
+        +-OBS_BOUND, as float32."""
+        obs = np.empty(self.obs_table.size, dtype=np.float32)
+        assemble(self._buffer[0], self.obs_table.rest(self._ctx), OBS_BOUND, obs)
+        return obs
 
     # ------------------------------------------------------------------ info --------------
     def _info(self, terms, derailed: bool, diverged: bool, reason: str) -> dict[str, Any]:
-        sim = self.sim
-        w = self._ctx.wq
+        sim, ctx = self.sim, self._ctx
+        q, sl = ctx.q, ctx.readout.slices
+        nws = ctx.readout.n_wheelsets
         if terms is None:
             terms = dict.fromkeys(_rw.REWARD_TERMS, 0.0)
+        s = q[sl["s"]]
         return {
             "reward_terms": dict(terms),
             "reward_weights": dict(self.reward_weights),
@@ -393,20 +403,20 @@ class CoupledBogieEnv(gym.Env):
             "termination_reason": reason,
             "divergence_reason": sim.divergence_reason,
             "time_s": sim.time,
-            "arc_length_m": float(sim.wheelset_s()[0]),
-            "wheelset_arc_length_m": sim.wheelset_s().copy(),
-            "speed_m_s": sim.speed(),
-            "attack_angle_rad": sim.attack_angles(),
-            "lateral_displacement_m": sim.lateral_displacements(),
-            "lateral_velocity_m_s": sim.lateral_velocities(),
-            "Y_over_Q": w["Y_over_Q"],
-            "Q_N": w["Q_N"],
-            "Y_N": w["Y_N"],
-            "wear_number_N": w["wear_number_N"],
-            "flange_contact": w["flange_contact"] > 0,
-            "coupling_relative_yaw_rad": sim.coupling_relative_yaw(),
-            "coupling_torque_Nm": sim.coupling_torque(),
-            "actuator_torque_Nm": sim.actuator_torque(),
+            "arc_length_m": float(s[0]),
+            "wheelset_arc_length_m": s,
+            "speed_m_s": float(q[sl["speed"].start]),
+            "attack_angle_rad": q[sl["attack_angle"]],
+            "lateral_displacement_m": q[sl["lateral"]],
+            "lateral_velocity_m_s": q[sl["lateral_velocity"]],
+            "Y_over_Q": q[sl["Y_over_Q"]].reshape(nws, 2),
+            "Q_N": q[sl["Q"]].reshape(nws, 2),
+            "Y_N": q[sl["Y"]].reshape(nws, 2),
+            "wear_number_N": q[sl["wear"]].reshape(nws, 2),
+            "flange_contact": q[sl["flange"]].reshape(nws, 2) > 0,
+            "coupling_relative_yaw_rad": q[sl["coupling_yaw"]],
+            "coupling_torque_Nm": q[sl["coupling_torque"]],
+            "actuator_torque_Nm": q[sl["actuator_torque"]],
             "command": sim.command.copy(),
             "nadal_limit": self.termination.nadal_limit,
             "scenario": self.episode.scenario.name,

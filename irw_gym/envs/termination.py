@@ -60,18 +60,25 @@ class Termination:
     def check(self, sim, wq) -> Outcome:
         """After a step: ``wq`` = ``sim.wheel_quantities()`` of the new state."""
         if sim.diverged:
+            return self.check_values(sim, 0.0, 0.0, 0.0)
+        return self.check_values(sim, float(sim.wheelset_s()[0]), float(np.max(wq["Y_over_Q"])),
+                                 float(np.max(np.abs(sim.lateral_displacements()))))
+
+    def check_values(self, sim, s_front: float, yq_max: float, lat_max: float) -> Outcome:
+        """:meth:`check` from the quantities it reads: arc length of the front wheelset [m], the
+        largest Y/Q of all wheels and the largest |lateral displacement| of all wheelsets [m]
+        (``np.max``: NaN if one is NaN); ignored after a divergence."""
+        if sim.diverged:
             return Outcome(sim.divergence_kind == "lateral", True, f"diverged: {sim.divergence_reason}")
-        s_front = float(sim.wheelset_s()[0])
         ds = max(s_front - self._s_front, 0.0)
         self._s_front = s_front
-        if float(np.max(wq["Y_over_Q"])) > self.nadal_limit:
+        if yq_max > self.nadal_limit:
             self.nadal_run_m += ds
         else:
             self.nadal_run_m = 0.0
         if self.nadal_run_m >= self.nadal_distance_m:
             return Outcome(True, False, f"derailed: Y/Q above the Nadal limit {self.nadal_limit:.2f} over "
                                         f"{self.nadal_distance_m:g} m")
-        lat_max = float(np.max(np.abs(sim.lateral_displacements())))
         if lat_max > self.derail_lateral_m:
             return Outcome(True, False, f"derailed: |lateral displacement| {lat_max * 1e3:.1f} mm > "
                                         f"{self.derail_lateral_m * 1e3:g} mm")

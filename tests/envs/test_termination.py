@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from irw_gym.envs import termination
-from irw_gym.physics import metrics
+from irw_gym.physics import contact as K
 
 from .common import SHORT_TANGENT, make
 
@@ -39,17 +39,20 @@ def test_nadal_criterion_sustained_over_2_m():
     env.reset(seed=0)
     u = env.unwrapped
     sim = u.sim
-    real = sim.wheel_quantities
+    real = sim.step
     high = {"on": False}
 
-    def patched():
-        w = real()
+    def patched(n=1, raise_on_divergence=False):
+        # the lateral force of the right wheel of wheelset 3 as the kernel's output: every
+        # reader of the state (wheel_quantities, the env's readout) sees it
+        ok = real(n, raise_on_divergence)
         if high["on"]:
-            w["Y_N"][3, 1] = 1.05 * u.termination.nadal_limit * w["Q_N"][3, 1]
-            w["Y_over_Q"] = metrics.y_over_q(w["Y_N"], w["Q_N"])
-        return w
+            w = 2 * 3 + 1
+            sim.out_w[w, K.OW_Y] = 1.05 * u.termination.nadal_limit * sim.out_w[w, K.OW_Q]
+            assert sim.wheel_quantities()["Y_over_Q"][3, 1] > u.termination.nadal_limit
+        return ok
 
-    sim.wheel_quantities = patched
+    sim.step = patched
     for _ in range(5):
         assert not env.step(np.zeros(2, np.float32))[2]
     high["on"] = True
