@@ -19,8 +19,13 @@ env_kwargs          keyword arguments of ``gymnasium.make(env_id, ...)`` (checke
 normalize           ``false`` or a mapping of VecNormalize options (``norm_obs``, ``norm_reward``,
                     ``clip_obs``, ``clip_reward``); gamma is taken from the algorithm
 n_envs              number of environments (overridden by ``--n-envs``)
-vec_env             ``subproc`` (one process per env, SubprocVecEnv) or ``dummy`` (all in this
-                    process); default ``subproc`` when n_envs > 1
+vec_env             ``vector`` (default: the env's own vector env, all envs in this process with
+                    their physics on a thread pool, :class:`irw_gym.envs.sb3.SB3VecEnv`),
+                    ``subproc`` (one process per env, SubprocVecEnv) or ``dummy`` (all in this
+                    process, one after the other, DummyVecEnv); the three give the same
+                    transitions for the same seed
+num_threads         threads of the ``vector`` env (default: the cores this process may use; 1: all
+                    envs in the training thread)
 total_timesteps     overridden by ``--total-timesteps``
 seed                overridden by ``--seed``
 checkpoint_freq     save a checkpoint every this many environment steps (0: none)
@@ -80,12 +85,13 @@ from irw_gym.cli.outputs import OutputError, atomic_write, check_output_dir, dis
 
 DEFAULT_ENV_ID = "irw_gym/CoupledBogie-v0"
 ALLOWED_KEYS = (
-    "algo", "policy", "policy_kwargs", "hyperparams", "env_kwargs", "normalize", "n_envs", "vec_env",
+    "algo", "policy", "policy_kwargs", "hyperparams", "env_kwargs", "normalize", "n_envs", "vec_env", "num_threads",
     "total_timesteps", "seed", "checkpoint_freq", "torch_threads", "action_offset", "action_scale", "residual_base",
     "max_wall_time_s",
 )
 NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon")
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
+VEC_ENVS = ("vector", "subproc", "dummy")
 #: The files a run writes, relative to its folder: what ``--force`` replaces (nothing else).
 OWNED = ("model.zip", "vecnormalize.pkl", "config.yaml", "args.yaml", "command.txt", "train_info.json",
          "checkpoints/rl_model_*_steps.zip", "checkpoints/rl_model_vecnormalize_*_steps.pkl",
@@ -286,8 +292,10 @@ def validate_config(cfg: Mapping, where: str = "config") -> None:
             raise ConfigError(f"{where}: normalize: unknown key(s) {bad}; allowed: {list(NORMALIZE_KEYS)}")
     if "n_envs" in cfg:
         _check_int(where, "n_envs", cfg["n_envs"], 1, 64)
-    if cfg.get("vec_env", "subproc") not in ("subproc", "dummy"):
-        raise ConfigError(f"{where}: vec_env must be 'subproc' or 'dummy', got {cfg['vec_env']!r}")
+    if cfg.get("vec_env", "vector") not in VEC_ENVS:
+        raise ConfigError(f"{where}: vec_env must be one of {list(VEC_ENVS)}, got {cfg['vec_env']!r}")
+    if cfg.get("num_threads") is not None:
+        _check_int(where, "num_threads", cfg["num_threads"], 1, 256)
     if "total_timesteps" in cfg:
         _check_int(where, "total_timesteps", cfg["total_timesteps"], 1, 10**10)
     if "seed" in cfg:
@@ -350,7 +358,11 @@ def make_env(env_id: str, env_kwargs: Mapping, action_offset: float = 0.0, actio
     import irw_gym  # noqa: F401
 
     _ignore_interrupts_in_worker()
-    env = gym.make(env_id, **dict(env_kwargs))
+    return wrap_env(gym.make(env_id, **dict(env_kwargs)), action_offset, action_scale, residual_base)
+
+
+def wrap_env(env, action_offset: float = 0.0, action_scale: float = 1.0, residual_base: str | None = None):
+    """The training wrappers of one env: the residual base controller or the action offset / scale."""
     if residual_base:
         from agents.controllers import ResidualWrapper
         from agents.registry import make_controller
@@ -367,6 +379,41 @@ def _env_factory(cfg: Mapping):
     return functools.partial(make_env, cfg["env_id"], dict(cfg.get("env_kwargs") or {}),
                              float(cfg.get("action_offset", 0.0)), float(cfg.get("action_scale", 1.0)),
                              cfg.get("residual_base"))
+
+
+def _wrap_sub_env(env, index: int, action_offset: float, action_scale: float, residual_base: str | None,
+                  seed: int | None, monitor_dir: str | None):
+    """Sub-env ``index`` of the vector env as make_vec_env builds env ``index``: the training
+    wrappers, its action space seeded with seed + index, SB3's Monitor (``<monitor_dir>/<index>``)."""
+    from stable_baselines3.common.monitor import Monitor
+
+    env = wrap_env(env, action_offset, action_scale, residual_base)
+    if seed is not None:
+        env.action_space.seed(seed + index)
+    if monitor_dir is not None:
+        os.makedirs(monitor_dir, exist_ok=True)
+    return Monitor(env, filename=os.path.join(monitor_dir, str(index)) if monitor_dir is not None else None)
+
+
+def make_vector_env(cfg: Mapping, n_envs: int, seed: int | None = None, monitor_dir: str | None = None):
+    """The ``vector`` training env: ``gymnasium.make_vec(env_id, vectorization_mode="vector_entry_point")``
+    (the env's own vector env, SAME_STEP autoreset) behind SB3's VecEnv interface, each sub-env
+    wrapped and monitored as :func:`stable_baselines3.common.env_util.make_vec_env` does;
+    seeded with ``seed`` (sub-env i: seed + i) at the first reset."""
+    import gymnasium as gym
+
+    import irw_gym  # noqa: F401  (registers the env ids)
+    from irw_gym.envs.sb3 import SB3VecEnv
+
+    wrapper = functools.partial(_wrap_sub_env, action_offset=float(cfg.get("action_offset", 0.0)),
+                                action_scale=float(cfg.get("action_scale", 1.0)),
+                                residual_base=cfg.get("residual_base"), seed=seed, monitor_dir=monitor_dir)
+    vec = gym.make_vec(cfg["env_id"], num_envs=n_envs, vectorization_mode="vector_entry_point",
+                       autoreset_mode="SameStep", num_threads=cfg.get("num_threads"), env_wrapper=wrapper,
+                       **dict(cfg.get("env_kwargs") or {}))
+    venv = SB3VecEnv(vec)
+    venv.seed(seed)
+    return venv
 
 
 def _policy_kwargs(cfg: Mapping) -> dict:
@@ -410,7 +457,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--log-folder", type=Path, default=Path("logs/train"), help="parent folder of the run folder")
     p.add_argument("--run-name", default=None, help="run folder name inside --log-folder (default: <config stem>_s<seed>)")
     p.add_argument("--seed", type=int, default=None, help="random seed (default: the config's, else 0)")
-    p.add_argument("--n-envs", type=int, default=None, help="number of environments (default: the config's)")
+    p.add_argument("--n-envs", type=int, default=None,
+                   help="number of environments (default: the config's), stepped together by the config's vec_env "
+                        "(default 'vector': one process, physics on a thread per core)")
     p.add_argument("--resume", type=Path, default=None, help="continue from this policy file (checkpoint or model.zip)")
     p.add_argument("--force", action="store_true", help="replace this tool's files of an earlier run in the run folder")
     p.add_argument("--max-wall-time-s", type=float, default=None,
@@ -457,9 +506,15 @@ def prepare(args, argv_list) -> tuple[dict, Path, "sb3io.PolicyFile | None"]:
     cfg.setdefault("policy", "MlpPolicy")
     cfg.setdefault("checkpoint_freq", 0)
     cfg.setdefault("torch_threads", 1)
-    cfg.setdefault("vec_env", "subproc" if cfg["n_envs"] > 1 else "dummy")
+    cfg.setdefault("vec_env", "vector")
     cfg["env_id"] = args.env
     check_env_kwargs(args.env, cfg.get("env_kwargs") or {})
+    if cfg["vec_env"] == "vector":
+        import gymnasium as gym
+
+        if gym.spec(args.env).vector_entry_point is None:
+            raise ConfigError(f"vec_env 'vector': env {args.env!r} has no vector env of its own; use vec_env 'dummy' "
+                              "or 'subproc'")
     run_name = args.run_name if args.run_name is not None else f"{Path(args.config).stem}_s{cfg['seed']}"
     run_dir = run_folder(args.log_folder, run_name)
     resume = None
@@ -562,8 +617,11 @@ def train(cfg: dict, run_dir: Path, args, argv_list, resume: "sb3io.PolicyFile |
     status, signum, venv, model, callbacks = "finished", None, None, None, []
     with _Interrupt() as intr:
         try:
-            venv = make_vec_env(_env_factory(cfg), n_envs=n_envs, seed=int(cfg["seed"]), vec_env_cls=vec_cls,
-                                monitor_dir=str(run_dir / "monitor"))
+            if cfg["vec_env"] == "vector":
+                venv = make_vector_env(cfg, n_envs, seed=int(cfg["seed"]), monitor_dir=str(run_dir / "monitor"))
+            else:
+                venv = make_vec_env(_env_factory(cfg), n_envs=n_envs, seed=int(cfg["seed"]), vec_env_cls=vec_cls,
+                                    monitor_dir=str(run_dir / "monitor"))
             if norm:
                 nk = dict(norm) if isinstance(norm, Mapping) else {}
                 nk.setdefault("gamma", hp.get("gamma", 0.99))

@@ -1,7 +1,9 @@
 """irw_gym: active steering of railway vehicles with independently rotating wheels (IRW).
 
 ``import irw_gym`` registers the Gymnasium environments (``irw_gym/CoupledBogie-v0``) with
-``gymnasium.register`` when gymnasium is installed. The physics (``irw_gym.physics``) never
+``gymnasium.register`` when gymnasium is installed (with the env's own vector env as the
+``vector_entry_point``: ``gymnasium.make_vec(id, num_envs=N)`` steps N trains in one process
+on a thread pool, :mod:`irw_gym.envs.vector`). The physics (``irw_gym.physics``) never
 needs gymnasium: without it installed, ``import irw_gym`` and the physics work and only the
 registration is skipped. Registration is idempotent (:func:`register_envs` may be called
 again, e.g. after ``gymnasium.registry`` was cleared).
@@ -27,6 +29,7 @@ def register_envs() -> bool:
         gymnasium.register(
             id=ENV_IDS[0],
             entry_point="irw_gym.envs.steering:CoupledBogieEnv",
+            vector_entry_point="irw_gym.envs.vector:CoupledBogieVectorEnv",
             max_episode_steps=MAX_EPISODE_STEPS,
         )
     return True

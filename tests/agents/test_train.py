@@ -3,6 +3,7 @@ SIGTERM / Ctrl-C saving a resumable model without a traceback."""
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import signal
@@ -64,6 +65,8 @@ def test_shipped_configs_resolve(name):
     ({"default": {"algo": "sac", "hyperparams": {"train_freq": [4, "hour"]}}}, "hyperparams.train_freq"),
     ({"default": {"algo": "ppo", "policy": "TransformerPolicy"}}, "policy must be one of"),
     ({"default": {"algo": "ppo", "policy_kwargs": {"net_arch": "big"}}}, "rejected by ppo"),
+    ({"default": {"algo": "ppo", "vec_env": "threads"}}, "vec_env must be one of ['vector', 'subproc', 'dummy']"),
+    ({"default": {"algo": "ppo", "num_threads": 0}}, "num_threads must be an integer in [1, 256]"),
 ])
 def test_bad_config_exits_2_before_any_folder(tmp_path, capsys, patch, needle):
     cfg = tmp_path / "bad.yaml"
@@ -144,9 +147,9 @@ LONG_CONFIG = SMOKE_CONFIG.replace("total_timesteps: 128", "total_timesteps: 100
     "checkpoint_freq: 64", "checkpoint_freq: 0")
 
 
-def _start_training(tmp_path: Path, n_envs: int) -> tuple[subprocess.Popen, Path]:
+def _start_training(tmp_path: Path, n_envs: int, config: str = LONG_CONFIG) -> tuple[subprocess.Popen, Path]:
     cfg = tmp_path / "long.yaml"
-    cfg.write_text(LONG_CONFIG)
+    cfg.write_text(config)
     run = tmp_path / "logs" / "long"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen([sys.executable, "-m", "agents.train", "--config", str(cfg), "--log-folder",
@@ -162,9 +165,10 @@ def _start_training(tmp_path: Path, n_envs: int) -> tuple[subprocess.Popen, Path
     return proc, run
 
 
-@pytest.mark.parametrize("how", ["sigterm", "ctrl_c_subproc"])
+@pytest.mark.parametrize("how", ["sigterm", "ctrl_c_subproc", "ctrl_c_vector"])
 def test_interrupt_saves_a_resumable_model_without_traceback(tmp_path, how):
-    proc, run = _start_training(tmp_path, n_envs=1 if how == "sigterm" else 2)
+    config = LONG_CONFIG.replace("vec_env: subproc", "vec_env: vector") if how == "ctrl_c_vector" else LONG_CONFIG
+    proc, run = _start_training(tmp_path, n_envs=1 if how == "sigterm" else 2, config=config)
     if how == "sigterm":
         proc.send_signal(signal.SIGTERM)  # e.g. a batch system's stop
         want = 128 + signal.SIGTERM
@@ -219,3 +223,55 @@ def test_older_training_config_reads_passive_spring_as_coupling(tmp_path, capsys
     assert train.main(["--config", str(bad), "--log-folder", str(tmp_path / "logs")]) == 2
     err = capsys.readouterr().err
     assert "passive_spring" in err and "two_axle" in err and not (tmp_path / "logs").exists()
+
+
+VECTOR_CONFIG = SMOKE_CONFIG.replace("  vec_env: subproc\n", "")  # the default: the env's own vector env
+
+
+def test_vector_env_is_the_default_trains_and_resumes(tmp_path):
+    """irw-train in a subprocess with the default vec_env (the env's own vector env, SB3VecEnv):
+    its artifacts, one monitor file per env, VecNormalize statistics in the policy; then
+    --resume continues the step count with those statistics."""
+    from tests.agents.conftest import run_cli
+
+    cfg = tmp_path / "vector.yaml"
+    cfg.write_text(VECTOR_CONFIG)
+    logs = tmp_path / "logs"
+    p = run_cli("agents.train", "--config", str(cfg), "--total-timesteps", "256", "--log-folder", str(logs),
+                "--run-name", "v", "--n-envs", "2", "--no-progress-bar")
+    assert p.returncode == 0, p.stdout + p.stderr
+    run = logs / "v"
+    assert yaml.safe_load((run / "config.yaml").read_text())["vec_env"] == "vector"
+    assert sorted(f.name for f in (run / "monitor").iterdir()) == ["0.monitor.csv", "1.monitor.csv"]
+    info = json.loads((run / "train_info.json").read_text())
+    assert info["status"] == "finished" and info["num_timesteps"] >= 256
+    pf = sb3io.read_policy_file(run / "model.zip")
+    assert pf.normalization is not None and pf.sources["normalization"] == "embedded"
+    p = run_cli("agents.train", "--config", str(cfg), "--total-timesteps", "128", "--log-folder", str(logs),
+                "--run-name", "v2", "--n-envs", "2", "--resume", str(run / "model.zip"), "--no-progress-bar")
+    assert p.returncode == 0, p.stdout + p.stderr
+    again = json.loads((logs / "v2" / "train_info.json").read_text())
+    assert again["resumed_from"] == str(run / "model.zip") and again["num_timesteps"] >= info["num_timesteps"] + 128
+
+
+def test_vector_and_dummy_vec_envs_train_the_same_policy(tmp_path):
+    """The three vec_env choices give the same transitions: PPO with VecNormalize and a residual
+    base learns the same weights and statistics on 'vector' as on 'dummy'."""
+    cfg = yaml.safe_load(VECTOR_CONFIG)
+    cfg["default"].update(residual_base="classical", action_scale=0.2)
+    models = {}
+    for how in ("vector", "dummy"):
+        cfg["default"]["vec_env"] = how
+        path = tmp_path / f"{how}.yaml"
+        path.write_text(yaml.safe_dump(cfg))
+        assert train.main(["--config", str(path), "--total-timesteps", "128", "--log-folder", str(tmp_path / "logs"),
+                           "--run-name", how, "--n-envs", "2", "--no-progress-bar"]) == 0
+        models[how] = sb3io.read_policy_file(tmp_path / "logs" / how / "model.zip")
+    import torch
+
+    weights = {k: torch.load(io.BytesIO(zipfile.ZipFile(tmp_path / "logs" / k / "model.zip").read("policy.pth")),
+                             weights_only=True) for k in models}
+    assert weights["vector"].keys() == weights["dummy"].keys()
+    for name in weights["vector"]:
+        assert torch.equal(weights["vector"][name], weights["dummy"][name]), name
+    assert models["vector"].normalization == models["dummy"].normalization

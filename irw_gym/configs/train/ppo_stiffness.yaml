@@ -7,7 +7,8 @@ default:
   algo: ppo
   policy: MlpPolicy
   n_envs: 4
-  vec_env: dummy          # all envs in the one training process (one core per run)
+  vec_env: vector         # all envs in the one training process, their physics on a thread per core
+                          # (num_threads: 1 for one core per run; dummy / subproc: SB3's)
   total_timesteps: 400000
   seed: 0
   checkpoint_freq: 50000

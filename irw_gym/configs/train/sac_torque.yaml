@@ -3,7 +3,7 @@ default:
   algo: sac
   policy: MlpPolicy
   n_envs: 1
-  vec_env: dummy
+  vec_env: vector
   total_timesteps: 200000
   seed: 0
   checkpoint_freq: 50000
