@@ -39,7 +39,7 @@ from .params import VehicleParams
 from .scenario import Scenario
 from .theory import coupling_stiffness, k_psi_eq7
 from .track import Track
-from .vehicle import build_wheelset
+from .vehicle import build_wheelset, unused_stage_flags
 from .vehicles import DEFAULT_VEHICLE, build_vehicle, resolve_vehicle
 
 MODEL_KINDS = ("train", "solid_wheelset", "irw_wheelset")
@@ -215,6 +215,7 @@ class Simulator:
             self.model, self.layout = build_vehicle(self.vehicle, self.params, action_mode)
         else:
             self.model, self.layout = build_wheelset(self.params, irw=(model == "irw_wheelset"), extra_load_N=extra_load_N)
+        self.model.opt.disableflags |= unused_stage_flags(self.model)  # stages with nothing to do: no number changes
         self.extra_load_N = float(extra_load_N)
         if scenario is not None:
             front_s = self.start_s_m - min(self.layout.bodies_x_m.values())

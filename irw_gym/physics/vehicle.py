@@ -259,6 +259,31 @@ def new_spec(p: VehicleParams, name: str) -> mujoco.MjSpec:
     return spec
 
 
+def unused_stage_flags(m: mujoco.MjModel) -> int:
+    """MuJoCo disable bits of the pipeline stages a compiled model has nothing for (their
+    results are exactly zero, so skipping them changes no number; the simulator sets them):
+
+    * ``mjDSBL_CONSTRAINT``: no equality constraints, joint limits, friction loss, tendons or
+      flexes, and MuJoCo's contacts off (the wheel-rail contact is the project's force kernel);
+    * ``mjDSBL_SPRING | mjDSBL_DAMPER`` (``mj_passive``): no joint stiffness or damping, no
+      tendons or flexes, no gravity compensation, no fluid forces (the suspension springs and
+      dampers are the kernel's, the creep dampers actuators);
+    * ``mjDSBL_SENSOR``: no MuJoCo sensors.
+    """
+    D = mujoco.mjtDisableBit
+    flags = 0
+    no_tendon_flex = m.ntendon == 0 and m.nflex == 0
+    if (m.neq == 0 and not m.jnt_limited.any() and not m.dof_frictionloss.any() and no_tendon_flex
+            and m.opt.disableflags & D.mjDSBL_CONTACT):
+        flags |= D.mjDSBL_CONSTRAINT
+    if (no_tendon_flex and not m.jnt_stiffness.any() and not m.dof_damping.any() and not m.body_gravcomp.any()
+            and m.opt.density == 0.0 and m.opt.viscosity == 0.0):
+        flags |= D.mjDSBL_SPRING | D.mjDSBL_DAMPER
+    if m.nsensor == 0:
+        flags |= D.mjDSBL_SENSOR
+    return int(flags)
+
+
 def add_wheelset(spec: mujoco.MjSpec, p: VehicleParams, ws_name: str, carrier_name: str, x: float,
                  irw: bool) -> tuple[mujoco.MjsBody, tuple[str, ...], float]:
     """A free, non-rotating carrier at axle height with its rotating bodies.
