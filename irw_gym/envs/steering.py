@@ -358,16 +358,23 @@ class CoupledBogieEnv(gym.Env):
         terms = _rw.compute_terms(rctx, diverged=sim.diverged)
         reward = _rw.total(terms, self.reward_weights)
         ctx.prev_action = a
-        terminated, truncated, reason = out.terminated, False, out.reason
-        if not terminated:
-            if sim.done:
-                truncated, reason = True, "end of track"
-            elif self.max_episode_time_s is not None and sim.time >= self.max_episode_time_s - 1e-9:
-                truncated, reason = True, "time limit"
+        truncated, reason = self._truncation(out)
         self._buffer.append(self._measure())
         obs = self._observation()
         info = self._info(terms=terms, derailed=out.derailed, diverged=out.diverged, reason=reason)
-        return obs, reward, terminated, truncated, info
+        return obs, reward, out.terminated, truncated, info
+
+    def _truncation(self, out) -> tuple[bool, str]:
+        """(truncated, reason) after a step with termination outcome ``out``: the end of the
+        track or the time limit, unless the step terminated."""
+        sim = self.sim
+        if out.terminated:
+            return False, out.reason
+        if sim.done:
+            return True, "end of track"
+        if self.max_episode_time_s is not None and sim.time >= self.max_episode_time_s - 1e-9:
+            return True, "time limit"
+        return False, out.reason
 
     # ------------------------------------------------------------------ observation -------
     def _measure(self) -> np.ndarray:

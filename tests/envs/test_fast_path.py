@@ -41,14 +41,9 @@ class ReferenceEnv(CoupledBogieEnv):
         terms = R.compute_terms(rctx, diverged=sim.diverged)
         reward = R.total(terms, self.reward_weights)
         ctx.prev_action = a
-        terminated, truncated, reason = out.terminated, False, out.reason
-        if not terminated:
-            if sim.done:
-                truncated, reason = True, "end of track"
-            elif self.max_episode_time_s is not None and sim.time >= self.max_episode_time_s - 1e-9:
-                truncated, reason = True, "time limit"
+        truncated, reason = self._truncation(out)  # (not part of the compiled path)
         self._buffer.append(self._measure())
-        return self._observation(), reward, terminated, truncated, self._info(terms, out.derailed, out.diverged, reason)
+        return self._observation(), reward, out.terminated, truncated, self._info(terms, out.derailed, out.diverged, reason)
 
     def _measure(self):
         x = self.obs_table.sensors(self._ctx)
