@@ -29,8 +29,11 @@ act on another vehicle than it was trained on, and the output locations; each ex
 code 2 and one line naming the key and its allowed range.
 
 Every (scenario, controller) pair is one deterministic episode (``reset(seed=0)``), run in
-a pool of ``--workers`` processes, recorded through the simulator's public recorder
-(:class:`irw_gym.physics.simulator.History`, appended after reset and every control step).
+a pool of ``--workers`` processes (``--backend local``, the default) or as one Ray task each
+(``--backend ray``, the ``ray`` extra: a new local Ray on this machine's cores, or the running
+cluster of ``--address auto|HOST:PORT``; the same results in the same order), recorded
+through the simulator's public recorder (:class:`irw_gym.physics.simulator.History`, appended
+after reset and every control step).
 Metrics (IRW wheelsets front to back, couplings front to back, counts from the vehicle's
 layout):
 
@@ -107,6 +110,7 @@ SET_KEYS = {
     "tangent-after-m": "tangent_after_m", "middle-tangent-m": "middle_tangent_m", "friction": "friction",
 }
 ENTRY_LABEL_KEYS = ("name", "note", "scenario", "held_out", "vehicle")
+BACKENDS = ("local", "ray")
 
 
 class UsageError(ValueError):
@@ -429,7 +433,46 @@ def _job(args):
     try:
         return evaluate_one(sc, ctrl, seed=seed, label=label, vehicle=vehicle)
     except Exception as exc:  # noqa: BLE001 - reported in the table, the run goes on
-        return {"scenario": sc.name, "controller": label or str(ctrl), "error": f"{type(exc).__name__}: {exc}"}
+        return _error_row(args, exc)
+
+
+def _error_row(job, exc: BaseException) -> dict:
+    """The result row of a run that failed with ``exc`` (shown in the table, the others go on)."""
+    sc, _, ctrl, _, label = job
+    return {"scenario": sc.name, "controller": label or str(ctrl), "error": f"{type(exc).__name__}: {exc}"}
+
+
+def _ray_job(job, cwd: str):
+    """:func:`_job` as a Ray task, in the driver's working directory when the node has that folder
+    (relative policy and vehicle paths then name the same files as in the driver)."""
+    if cwd != os.getcwd() and os.path.isdir(cwd):
+        os.chdir(cwd)
+    return _job(job)
+
+
+def _run_on_ray(jobs: list, order: list[int], done) -> None:
+    """Every job as a Ray task (one CPU each), submitted in ``order``; ``done(i, result)`` as each
+    completes. A task Ray could not run (its worker died, a node was lost) gives the same error row
+    as a run that failed; the tasks still pending when this is interrupted are cancelled."""
+    import ray
+
+    task = ray.remote(num_cpus=1)(_ray_job)
+    cwd = os.getcwd()
+    refs = {task.remote(jobs[i], cwd): i for i in order}
+    pending = list(refs)
+    try:
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            for ref in ready:
+                try:
+                    res = ray.get(ref)
+                except ray.exceptions.RayError as exc:  # the same row, with the first line of Ray's message
+                    res = {**_error_row(jobs[refs[ref]], exc),
+                           "error": f"{type(exc).__name__}: {(str(exc).strip().splitlines() or [''])[0]}"}
+                done(refs[ref], res)
+    finally:
+        for ref in pending:
+            ray.cancel(ref, force=True)
 
 
 def vehicle_of(scenario, vehicles: Mapping[str, str] | str | None) -> str | None:
@@ -449,9 +492,13 @@ def unique_labels(names: list[str]) -> list[str]:
 
 
 def run_suite(scenarios, controllers: list[str], workers: int = 2, seed: int = 0, progress: bool = True,
-              labels: list[str] | None = None, vehicles: Mapping[str, str] | str | None = None) -> list[dict]:
+              labels: list[str] | None = None, vehicles: Mapping[str, str] | str | None = None,
+              backend: str = "local") -> list[dict]:
     """Every scenario x every controller, one episode each. ``vehicles``: one vehicle for all
-    scenarios, or a mapping scenario name -> vehicle (missing names: the default vehicle)."""
+    scenarios, or a mapping scenario name -> vehicle (missing names: the default vehicle).
+    ``backend``: ``local`` (a pool of ``workers`` processes; 1: in this process) or ``ray`` (one Ray
+    task per run on the connected Ray, :func:`agents.raycluster.session`; ``workers`` unused);
+    the results are the same, in the same order."""
     labels = labels or [None] * len(controllers)
     jobs = [(sc, vehicle_of(sc, vehicles), c, seed, lab) for sc in scenarios for c, lab in zip(controllers, labels)]
     # longest first (slow scenarios: low speed, long track) for a better packing on the pool
@@ -462,7 +509,14 @@ def run_suite(scenarios, controllers: list[str], workers: int = 2, seed: int = 0
         from tqdm import tqdm
 
         bar = tqdm(total=len(jobs), desc="irw-eval", unit="run", file=sys.stderr)
-    if workers <= 1:
+    if backend == "ray":
+        def done(i, res):
+            results[i] = res
+            if bar:
+                bar.update(1)
+
+        _run_on_ray(jobs, order, done)
+    elif workers <= 1:
         for i in order:
             results[i] = _job(jobs[i])
             if bar:
@@ -741,7 +795,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the vehicle of every scenario: a registered name (irw_gym.physics.vehicles: "
                         + ", ".join(vehicle_names()) + ") or a vehicle parameter YAML file (default: each suite "
                         "entry's 'vehicle', else three_car)"),
-    p.add_argument("--workers", type=ranged_int(1, 64), default=2, help="parallel processes (1: in this process)")
+    p.add_argument("--workers", type=ranged_int(1, 64), default=2,
+                   help="parallel processes of the local backend (1: in this process)")
+    p.add_argument("--backend", choices=BACKENDS, default="local",
+                   help="local: a pool of --workers processes on this machine; ray: every run a Ray task "
+                        "(the 'ray' extra), on a new local Ray or the cluster of --address")
+    p.add_argument("--address", default=None, metavar="auto|HOST:PORT",
+                   help="with --backend ray: the running Ray cluster to use (auto: the one started on this "
+                        "machine with 'ray start --head'; default: a new local Ray on this machine's cores)")
     p.add_argument("--seed", type=ranged_int(0, 2**31 - 1), default=0, help="reset seed of every episode (sensor noise)")
     p.add_argument("--out", type=Path, default=None, help="output folder (JSON, CSV, table, plots)")
     p.add_argument("--json", type=Path, default=None, help="also write the JSON document here")
@@ -797,7 +858,35 @@ def check_controllers(controllers: list[str], vehicle_names: set[str]) -> list[s
     return names
 
 
+def check_backend(args) -> None:
+    """``--backend`` / ``--address`` (UsageError; MissingExtraError without the 'ray' extra), before any run."""
+    if args.backend != "ray":
+        if args.address is not None:
+            raise UsageError("--address needs --backend ray")
+        return
+    from agents.raycluster import check_address, require_ray
+
+    require_ray("irw-eval --backend ray")
+    try:
+        check_address(args.address)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _backend_session(args):
+    """The Ray session of ``--backend ray`` (a no-op for the local backend)."""
+    import contextlib
+
+    if args.backend != "ray":
+        return contextlib.nullcontext()
+    from agents.raycluster import session
+
+    return session(args.address)
+
+
 def main(argv: list[str] | None = None) -> int:
+    from agents.raycluster import RayConnectError
+    from agents.sb3io import MissingExtraError
     from irw_gym.cli.outputs import OutputError, check_output_dir, check_output_file
     from irw_gym.physics.vehicles import DEFAULT_VEHICLE, resolve_vehicle
 
@@ -827,10 +916,14 @@ def main(argv: list[str] | None = None) -> int:
             check_output_file(args.json, args.force, "--json")
         if not args.no_progress:
             import tqdm  # noqa: F401  (a core dependency; fail here, not after the runs)
-    except (UsageError, OutputError) as exc:
+        check_backend(args)
+    except (UsageError, OutputError, MissingExtraError) as exc:
         return _fail(str(exc))
     try:
-        return _run(args, argv, suite, scenarios, vehicles, controllers, unique_labels(names))
+        with _backend_session(args):
+            return _run(args, argv, suite, scenarios, vehicles, controllers, unique_labels(names))
+    except RayConnectError as exc:  # raised while connecting, before any run
+        return _fail(str(exc))
     except KeyboardInterrupt:
         print("irw-eval: interrupted; nothing written (earlier results are intact)", file=sys.stderr)
         return 130
@@ -841,8 +934,16 @@ def _run(args, argv, suite, scenarios, vehicles, controllers, names) -> int:
 
     t0 = time.perf_counter()
     results = run_suite(scenarios, controllers, workers=args.workers, seed=args.seed, progress=not args.no_progress,
-                        labels=names, vehicles=vehicles)
+                        labels=names, vehicles=vehicles, backend=args.backend)
     wall = time.perf_counter() - t0
+    if args.backend == "ray":
+        from agents.raycluster import cluster_cpus
+
+        workers = cluster_cpus()
+        where, table_where = f"on Ray ({workers} CPUs)", f", Ray ({workers} CPUs)"
+    else:
+        workers = args.workers
+        where, table_where = f"with {workers} worker(s)", f", {workers} workers"
     table = markdown_table(results)
     summ = summary_table(results, names)
     print(table)
@@ -850,8 +951,9 @@ def _run(args, argv, suite, scenarios, vehicles, controllers, names) -> int:
     print(summ)
     print(f"\n{TABLE_NOTES}")
     print(f"\nirw-eval: {len(results)} runs ({len(scenarios)} scenarios x {len(controllers)} controllers) "
-          f"in {wall:.0f} s wall with {args.workers} worker(s)")
-    doc = {"suite": suite.get("name"), "controllers": names, "wall_time_s": round(wall, 1), "workers": args.workers,
+          f"in {wall:.0f} s wall {where}")
+    doc = {"suite": suite.get("name"), "controllers": names, "wall_time_s": round(wall, 1), "workers": workers,
+           "backend": args.backend,
            "command": "irw-eval " + " ".join(sys.argv[1:] if argv is None else argv),
            "score_weights": SCORE_WEIGHTS, "score_references": SCORE_REFS,
            "results": [{k: v for k, v in r.items() if k != "_history"} for r in results]}
@@ -860,7 +962,7 @@ def _run(args, argv, suite, scenarios, vehicles, controllers, names) -> int:
             write_json(stage / "results.json", doc)
             write_csv(stage / "results.csv", results)
             (stage / "table.md").write_text(f"{table}\n\n{summ}\n\n{TABLE_NOTES}\n\n"
-                                            f"wall time {wall:.0f} s, {args.workers} workers\n")
+                                            f"wall time {wall:.0f} s{table_where}\n")
             if not args.no_plots:
                 plot_results(stage / "plots", results, names)
         print(f"irw-eval: wrote {args.out}/results.json, results.csv, table.md" + ("" if args.no_plots else ", plots/"))

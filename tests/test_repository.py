@@ -61,7 +61,7 @@ def test_vehicle_doc_is_generated_from_params():
     assert p.returncode == 0, p.stderr
 
 
-@pytest.mark.parametrize("module", ["irw_gym.cli.sim", "irw_gym.cli.paper", "agents.train", "agents.evaluate"])
+@pytest.mark.parametrize("module", ["irw_gym.cli.sim", "irw_gym.cli.paper", "agents.train", "agents.evaluate", "agents.sweep"])
 def test_every_cli_answers_version(module):
     from irw_gym import __version__
 
