@@ -702,7 +702,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(args, argv_list, sweep: dict, out: Path) -> int:
     from agents.raycluster import session
-    from irw_gym.cli.outputs import atomic_write, discard, restore, set_aside
+    from irw_gym.cli.outputs import atomic_write, restore, set_aside
 
     keys = swept_keys(sweep)
     backup = None
@@ -741,7 +741,12 @@ def _run(args, argv_list, sweep: dict, out: Path) -> int:
                                        resume_unfinished=True, restart_errored=args.retry_errored)
             print(f"irw-sweep: resuming {sweep['name']} in {out}", flush=True)
         t0 = time.time()
-        tuner.fit()
+        try:
+            tuner.fit()
+        except Exception:  # Tune failed (not an interrupt): the earlier sweep's files come back
+            if backup is not None:
+                restore(backup, out, OWNED)
+            raise
         wall = time.time() - t0
         rows = summary_rows(tune.ExperimentAnalysis(str((out / TUNE_DIR).absolute())).trials, sweep)
     md = write_summary(out, rows, keys, sweep)
@@ -753,18 +758,25 @@ def _run(args, argv_list, sweep: dict, out: Path) -> int:
     if unfinished:
         print(f"irw-sweep: interrupted; continue with: irw-sweep --resume {out}", file=sys.stderr)
         return 130
-    if (out / ".previous-sweep").is_dir():  # the earlier sweep's files set aside by --force: replaced now
-        discard(out / ".previous-sweep")
-        _prune_empty_folders(out / TRIALS_DIR)
-        _prune_empty_folders(out / TUNE_DIR)
+    _discard_previous(out)
     return 1 if errored else 0
 
 
-def _prune_empty_folders(root: Path) -> None:
-    """Remove the folders under ``root`` left empty when an earlier sweep's files were set aside."""
-    for d in sorted((p for p in root.rglob("*") if p.is_dir()), key=lambda p: -len(p.parts)):
-        with contextlib.suppress(OSError):
-            d.rmdir()  # only succeeds on an empty folder
+def _discard_previous(out: Path) -> None:
+    """Delete the earlier sweep's files that --force set aside in ``<out>/.previous-sweep/`` (the
+    new sweep has finished) and the folders of ``out`` they leave empty (a trial's, Tune's)."""
+    from irw_gym.cli.outputs import discard
+
+    backup = out / ".previous-sweep"
+    if not backup.is_dir():
+        return
+    folders = {out / f.parent.relative_to(backup) for f in backup.rglob("*") if f.is_file()}
+    discard(backup)
+    for d in sorted(folders, key=lambda p: -len(p.parts)):
+        while d != out and d.is_relative_to(out):
+            with contextlib.suppress(OSError):
+                d.rmdir()  # only an empty folder goes
+            d = d.parent
 
 
 def n_trials(sweep: Mapping) -> int:

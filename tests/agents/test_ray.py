@@ -40,40 +40,44 @@ BASE_CONFIG = textwrap.dedent("""
     irw_gym/CoupledBogie-v0:
       env_kwargs: {scenario: paper_curve_short, action_mode: torque, coupling: coupled_eq7, control_frequency_hz: 10.0}
 """)
-RAY_PROCESS_NAMES = ("raylet", "gcs_server", "ray::", "default_worker.py", "agents.train")
+MARK = "IRW_RAY_TEST_MARK"
 
 
-def _ray_processes() -> set[int]:
-    """PIDs of Ray's processes (and irw-train runs) on this machine."""
-    pids = set()
+def _marked_processes(token: str) -> dict[int, str]:
+    """The processes (pid -> command line) other than this one whose environment carries ``token``:
+    everything started from this module (Ray's processes, the CLIs, their irw-train runs)
+    inherits it, processes of other jobs on the machine do not."""
+    found = {}
     for d in Path("/proc").iterdir():
-        if not d.name.isdigit():
+        if not d.name.isdigit() or int(d.name) == os.getpid():
             continue
         try:
-            cmd = (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            if f"{MARK}={token}".encode() not in (d / "environ").read_bytes().split(b"\0"):
+                continue
+            found[int(d.name)] = (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
         except OSError:
             continue
-        if any(n in cmd for n in RAY_PROCESS_NAMES):
-            pids.add(int(d.name))
-    return pids
+    return found
 
 
 @pytest.fixture(scope="module")
 def ray_cluster():
-    """A local Ray cluster for the module; afterwards no Ray process started by the tests is left."""
+    """A local Ray cluster for the module; afterwards no process started by the tests is left."""
     import ray
 
-    before = _ray_processes()
+    token = f"{os.getpid()}-{time.time_ns()}"
+    os.environ[MARK] = token
     ray.init(num_cpus=2, object_store_memory=150 * 1024**2, include_dashboard=False, logging_level=logging.ERROR)
     try:
         yield ray.get_runtime_context().gcs_address
     finally:
         ray.shutdown()
         deadline = time.time() + 30.0
-        while _ray_processes() - before and time.time() < deadline:
+        while _marked_processes(token) and time.time() < deadline:
             time.sleep(0.5)
-        left = _ray_processes() - before
-        assert not left, f"Ray processes left running: {sorted(left)}"
+        left = _marked_processes(token)
+        os.environ.pop(MARK, None)
+        assert not left, f"processes left running: {left}"
 
 
 def _env() -> dict:
@@ -271,6 +275,7 @@ def test_force_replaces_only_the_sweeps_own_files(ray_cluster, tmp_path, capsys)
     assert sweep.main(["--sweep", str(f), "--out", str(out)]) == 0
     (out / "notes.txt").write_text("mine")
     (out / "trials" / "my_analysis.ipynb").write_text("{}")
+    (out / "trials" / "my_empty_folder").mkdir()
     old = json.loads((out / "summary.json").read_text())["trials"][0]["trial"]
     capsys.readouterr()
     assert sweep.main(["--sweep", str(f), "--out", str(out)]) == 2
@@ -280,6 +285,7 @@ def test_force_replaces_only_the_sweeps_own_files(ray_cluster, tmp_path, capsys)
     assert len(new) == 1 and new[0]["trial"] != old and new[0]["status"] == "finished"
     assert not (out / "trials" / old).exists() and not (out / "tune" / old).exists()
     assert (out / "notes.txt").read_text() == "mine" and (out / "trials" / "my_analysis.ipynb").is_file()
+    assert (out / "trials" / "my_empty_folder").is_dir()
     assert not (out / ".previous-sweep").exists()
 
 
