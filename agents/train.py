@@ -41,6 +41,9 @@ residual_base       a non-learned controller of the registry (``classical``, ``c
                     :func:`agents.registry.residual_base_names`) whose action the policy's (scaled)
                     action is added to: residual RL (:class:`agents.controllers.ResidualWrapper`)
 max_wall_time_s     stop learning after this wall time [s] and save (overridden by ``--max-wall-time-s``)
+validation          ``{every_steps: N, scenarios: M}``: every N environment steps (and at the start
+                    and the end) the policy is run as the evaluator runs it on M validation scenarios
+                    of the envelope (:mod:`agents.validation`), one line appended to ``validation.jsonl``
 ==================  ==========================================================================
 
 Every run writes into ``<log-folder>/<run-name>/`` (the run name must stay inside the log
@@ -87,15 +90,16 @@ DEFAULT_ENV_ID = "irw_gym/CoupledBogie-v0"
 ALLOWED_KEYS = (
     "algo", "policy", "policy_kwargs", "hyperparams", "env_kwargs", "normalize", "n_envs", "vec_env", "num_threads",
     "total_timesteps", "seed", "checkpoint_freq", "torch_threads", "action_offset", "action_scale", "residual_base",
-    "max_wall_time_s",
+    "max_wall_time_s", "validation",
 )
+VALIDATION_KEYS = ("every_steps", "scenarios")
 NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon")
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
 VEC_ENVS = ("vector", "subproc", "dummy")
 #: The files a run writes, relative to its folder: what ``--force`` replaces (nothing else).
 OWNED = ("model.zip", "vecnormalize.pkl", "config.yaml", "args.yaml", "command.txt", "train_info.json",
          "checkpoints/rl_model_*_steps.zip", "checkpoints/rl_model_vecnormalize_*_steps.pkl",
-         "tb/run_*/events.out.tfevents.*", "monitor/*.monitor.csv")
+         "tb/run_*/events.out.tfevents.*", "monitor/*.monitor.csv", "validation.jsonl")
 
 
 class ConfigError(ValueError):
@@ -315,6 +319,13 @@ def validate_config(cfg: Mapping, where: str = "config") -> None:
     rb = cfg.get("residual_base")
     if rb is not None and rb not in residual_base_names():
         raise ConfigError(f"{where}: residual_base must be null or one of {residual_base_names()}, got {rb!r}")
+    val = cfg.get("validation")
+    if val is not None:
+        if not isinstance(val, Mapping) or set(val) - set(VALIDATION_KEYS) or "every_steps" not in val:
+            raise ConfigError(f"{where}: validation must be null or a mapping with every_steps (and scenarios); "
+                              f"allowed keys: {list(VALIDATION_KEYS)}, got {val!r}")
+        _check_int(where, "validation.every_steps", val["every_steps"], 1, 10**10)
+        _check_int(where, "validation.scenarios", val.get("scenarios", 8), 1, 256)
     mw = cfg.get("max_wall_time_s")
     if mw is not None and (isinstance(mw, bool) or not isinstance(mw, (int, float)) or mw <= 0):
         raise ConfigError(f"{where}: max_wall_time_s must be a positive number of seconds, got {mw!r}")
@@ -636,6 +647,12 @@ def train(cfg: dict, run_dir: Path, args, argv_list, resume: "sb3io.PolicyFile |
             if int(cfg["checkpoint_freq"]) > 0:
                 callbacks.append(PolicyCheckpoint(max(int(cfg["checkpoint_freq"]) // n_envs, 1), run_dir / "checkpoints",
                                                   cfg, venv if norm else None))
+            if cfg.get("validation"):
+                from agents.validation import ValidationCallback
+
+                callbacks.append(ValidationCallback(int(cfg["validation"]["every_steps"]), run_dir / "validation.jsonl",
+                                                    cfg, venv if norm else None,
+                                                    n_scenarios=int(cfg["validation"].get("scenarios", 8))))
             if cfg.get("max_wall_time_s"):
                 callbacks.append(WallTimeLimit(float(cfg["max_wall_time_s"])))
             model.learn(total_timesteps=int(cfg["total_timesteps"]), callback=CallbackList(callbacks),

@@ -1,19 +1,22 @@
 # PPO, torque mode, residual RL over the sensor-only `feedback` controller (agents/feedback.py),
 # trained on the operating envelope (configs/envelope.yaml: scenario random, plant deviations,
 # per-episode sensor noise, bias and delay). Policy action 0 = feedback; the residual's
-# authority is +-5 kN m (action_scale 1/3 of the 15 kN m actuator). The shipped
+# authority is +-3 kN m (action_scale 0.2 of the 15 kN m actuator). The shipped
 # agents/pretrained/learned_torque.zip is the median of the seeds run with this file
 # (agents/pretrained/README.md).
 default:
   algo: ppo
   policy: MlpPolicy
   n_envs: 8
-  total_timesteps: 1000000
+  total_timesteps: 300000
   seed: 0
   checkpoint_freq: 100000
+  validation:
+    every_steps: 75000
+    scenarios: 6
   torch_threads: 1
   residual_base: feedback
-  action_scale: 0.3333333333333333
+  action_scale: 0.2
   normalize:
     norm_obs: true
     norm_reward: true
@@ -21,7 +24,7 @@ default:
   policy_kwargs:
     net_arch: [128, 128]
     activation_fn: tanh
-    log_std_init: -1.6
+    log_std_init: -2.0
     ortho_init: true
   hyperparams:
     learning_rate: 0.0003
