@@ -650,6 +650,69 @@ def summary_table(results: list[dict], controllers: list[str], reference: str = 
                       f"vs {reference}", "flange share", "max Y/Q", "derailed", "mean score"])
 
 
+#: The per-scenario rule of the "Learned steering" issue, against the reference controller r:
+#: wear <= 1.05 r + 20 N (curves), flange share <= r + 0.02, max Y/Q <= 1.02 r + 0.01, no
+#: derailment, restoring distance <= 1.05 r (tangents).
+TARGET_RULES = {
+    "wear": lambda c, r: c["wear_number_total_N"] <= 1.05 * r["wear_number_total_N"] + 20.0,
+    "flange": lambda c, r: c["flange_contact_share"] <= r["flange_contact_share"] + 0.02,
+    "Y/Q": lambda c, r: c["max_Y_over_Q"] <= 1.02 * r["max_Y_over_Q"] + 0.01,
+    "derailment": lambda c, r: not c["derailed"],
+    "restoring": lambda c, r: c["restoring_distance_m"] <= 1.05 * r["restoring_distance_m"],
+}
+
+
+_TARGET_KEYS = {"wear": "wear_number_total_N", "flange": "flange_contact_share", "Y/Q": "max_Y_over_Q",
+                "derailment": "derailed", "restoring": "restoring_distance_m"}
+TARGET_NOTE = ("a loss: wear > 1.05 x eq. 7 + 20 N on a curve, flange share > eq. 7 + 0.02, max Y/Q > 1.02 x "
+               "eq. 7 + 0.01, a derailment, restoring distance > 1.05 x eq. 7 on a tangent")
+
+
+def target_losses(results: list[dict], reference: str = "coupled_eq7") -> dict[str, dict[str, list[str]]]:
+    """Per controller and rule of :data:`TARGET_RULES`: the scenarios where the controller
+    breaks the rule against ``reference`` (a rule is skipped where either value is missing;
+    ``restoring`` on tangent track, ``wear`` on curves)."""
+    by: dict[str, dict[str, Mapping]] = {}
+    for r in results:
+        if "error" not in r:
+            by.setdefault(r["controller"], {})[scenario_label(r)] = r
+    ref = by.get(reference, {})
+    out: dict[str, dict[str, list[str]]] = {}
+    for c, rs in by.items():
+        if c == reference:
+            continue
+        losses = {k: [] for k in TARGET_RULES}
+        for name, r in rs.items():
+            if name not in ref:
+                continue
+            ct, rt = r["totals"], ref[name]["totals"]
+            for k, rule in TARGET_RULES.items():
+                if (k == "wear" and _is_tangent(r)) or (k == "restoring" and not _is_tangent(r)):
+                    continue
+                key = _TARGET_KEYS[k]
+                if ct.get(key) is None or rt.get(key) is None:
+                    continue
+                if not rule(ct, rt):
+                    losses[k].append(name)
+        out[c] = losses
+    return out
+
+
+def target_table(results: list[dict], controllers: list[str], reference: str = "coupled_eq7") -> str:
+    """Markdown: per controller, the count of scenarios breaking each rule of :data:`TARGET_RULES`."""
+    losses = target_losses(results, reference)
+    rows = []
+    for c in controllers:
+        if c not in losses:
+            continue
+        lc = losses[c]
+        anyl = sorted(set().union(*lc.values()))
+        rows.append([c] + [str(len(lc[k])) for k in TARGET_RULES] + [str(len(anyl)), ", ".join(anyl[:6])
+                                                                       + (" ..." if len(anyl) > 6 else "")])
+    heads = ["controller"] + [f"{k} losses" for k in TARGET_RULES] + ["scenarios with a loss", "first of them"]
+    return _md(rows, heads)
+
+
 CSV_TOTAL_KEYS = ("wear_number_total_N", "wear_number_integral_total_J", "max_Y_over_Q", "max_track_shift_force_N",
                   "flange_contact_share", "restoring_distance_m", "actuator_rms_torque_Nm", "actuator_peak_torque_Nm",
                   "actuator_energy_J", "derailed", "derailment_distance_m", "score")
@@ -948,9 +1011,12 @@ def _run(args, argv, suite, scenarios, vehicles, controllers, names) -> int:
         where, table_where = f"with {workers} worker(s)", f", {workers} workers"
     table = markdown_table(results)
     summ = summary_table(results, names)
+    targets = target_table(results, names) if "coupled_eq7" in names else ""
     print(table)
     print()
     print(summ)
+    if targets:
+        print(f"\nScenarios where a controller loses to coupled_eq7 ({TARGET_NOTE}):\n\n{targets}")
     print(f"\n{TABLE_NOTES}")
     print(f"\nirw-eval: {len(results)} runs ({len(scenarios)} scenarios x {len(controllers)} controllers) "
           f"in {wall:.0f} s wall {where}")
@@ -958,12 +1024,15 @@ def _run(args, argv, suite, scenarios, vehicles, controllers, names) -> int:
            "backend": args.backend,
            "command": "irw-eval " + " ".join(sys.argv[1:] if argv is None else argv),
            "score_weights": SCORE_WEIGHTS, "score_references": SCORE_REFS,
+           "target_losses": target_losses(results) if "coupled_eq7" in names else None,
            "results": [{k: v for k, v in r.items() if k != "_history"} for r in results]}
     if args.out is not None:
         with staged_output_dir(args.out, OWNED) as stage:
             write_json(stage / "results.json", doc)
             write_csv(stage / "results.csv", results)
-            (stage / "table.md").write_text(f"{table}\n\n{summ}\n\n{TABLE_NOTES}\n\n"
+            (stage / "table.md").write_text(f"{table}\n\n{summ}\n\n"
+                                            + (f"Losses to coupled_eq7 ({TARGET_NOTE}):\n\n{targets}\n\n" if targets else "")
+                                            + f"{TABLE_NOTES}\n\n"
                                             f"wall time {wall:.0f} s{table_where}\n")
             if not args.no_plots:
                 plot_results(stage / "plots", results, names)
