@@ -29,8 +29,8 @@ from typing import Any, Callable, Mapping
 
 from agents.controllers import Controller
 
-GRID = (0.0, 0.25, 0.5, 0.7, 0.8, 0.9, 1.0, 1.1, 1.25, 1.5, 2.0, 3.0)  # x k_psi(eq. 7)
-REFINE_STEPS = 6
+GRID = (0.0, 0.5, 0.7, 0.8, 0.9, 1.0, 1.15, 1.5, 3.0)  # x k_psi(eq. 7)
+REFINE_STEPS = 4
 TABLE_FILE = Path(__file__).resolve().parents[1] / "irw_gym" / "configs" / "eval" / "passive_best.yaml"
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 

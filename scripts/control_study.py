@@ -8,6 +8,8 @@
    alone (`feedback`), the PI with the schedule and the PI with the flange-gated schedule on
    curves drawn from the training envelope (seed 12345: neither the envelope suite nor the
    validation set), with the count of curves where each loses to eq. 7 by more than 5 % + 20 N.
+3. The PI gains of `feedback`: total IRW wear on the knife-edge curve summed over the three
+   plants, for kp x ki on a grid.
 
     python scripts/control_study.py [--curves 30] [--workers 2]
 """
@@ -34,6 +36,8 @@ def _controller(spec):
         return PassiveController(arg * k_psi_eq7())
     if kind == "feedback":
         return FeedbackController()
+    if kind == "gains":
+        return FeedbackController(kp=arg[0], ki=arg[1])
     if kind == "feedback+schedule":
         return FeedbackController(schedule=CLASSICAL_SCHEDULE)
     if kind == "feedback+gated schedule":
@@ -81,6 +85,16 @@ def main(argv=None) -> None:
     for j, k in enumerate(kinds):
         lost = int(np.sum(w[:, j] > 1.05 * w[:, 0] + 20.0))
         print(f"| {k} | {w[:, j].sum():.0f} | {w[:, j].sum() / w[:, 0].sum():.3f} | {lost} |")
+    # 3. gains
+    kps, kis = (5e4, 1e5, 2e5), (1e5, 3e5, 5e5, 1e6)
+    jobs = [(Scenario.from_dict({**KNIFE, "name": p, "vehicle_overrides": {"secondary_irw.kx_N_per_m": 120e3 * f}}),
+             ("gains", (kp, ki))) for kp in kps for ki in kis for p, f in PLANTS.items()]
+    w = np.array(list(pool.map(_wear, jobs))).reshape(len(kps), len(kis), len(PLANTS)).sum(axis=2)
+    print("\n## 3. PI gains: knife-edge curve, total IRW wear summed over the three plants [N]\n")
+    print("| kp [N m/rad] \\ ki [N m/(rad s)] | " + " | ".join(f"{ki:.0e}" for ki in kis) + " |")
+    print("|---" * (len(kis) + 1) + "|")
+    for i, kp in enumerate(kps):
+        print(f"| {kp:.0e} | " + " | ".join(f"{x:.0f}" for x in w[i]) + " |")
     pool.shutdown()
 
 

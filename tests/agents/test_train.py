@@ -40,7 +40,8 @@ def test_smoke_run_leaves_its_artifacts(smoke_run: Path):
     assert not list(smoke_run.rglob("*.partial*"))
 
 
-@pytest.mark.parametrize("name", ["ppo_torque", "ppo_stiffness", "sac_torque"])
+@pytest.mark.parametrize("name", ["ppo_torque", "ppo_stiffness", "sac_torque", "ppo_torque_envelope",
+                                  "ppo_stiffness_envelope"])
 def test_shipped_configs_resolve(name):
     cfg = train.load_config(REPO / "configs" / "train" / f"{name}.yaml")
     assert cfg["algo"] in ("ppo", "sac")
@@ -67,6 +68,9 @@ def test_shipped_configs_resolve(name):
     ({"default": {"algo": "ppo", "policy_kwargs": {"net_arch": "big"}}}, "rejected by ppo"),
     ({"default": {"algo": "ppo", "vec_env": "threads"}}, "vec_env must be one of ['vector', 'subproc', 'dummy']"),
     ({"default": {"algo": "ppo", "num_threads": 0}}, "num_threads must be an integer in [1, 256]"),
+    ({"default": {"algo": "ppo", "validation": {"every": 5}}}, "validation must be null or a mapping with every_steps"),
+    ({"default": {"algo": "ppo", "validation": {"every_steps": 0}}}, "validation.every_steps must be an integer"),
+    ({"default": {"algo": "ppo", "validation": {"every_steps": 10, "scenarios": 0}}}, "validation.scenarios"),
 ])
 def test_bad_config_exits_2_before_any_folder(tmp_path, capsys, patch, needle):
     cfg = tmp_path / "bad.yaml"
@@ -275,3 +279,28 @@ def test_vector_and_dummy_vec_envs_train_the_same_policy(tmp_path):
     for name in weights["vector"]:
         assert torch.equal(weights["vector"][name], weights["dummy"][name]), name
     assert models["vector"].normalization == models["dummy"].normalization
+
+
+def test_validation_section_writes_the_learning_curve(tmp_path, monkeypatch):
+    """A config's validation section: the policy is run as irw-eval runs it on the validation
+    scenarios at the start, every every_steps and at the end, one JSON line each."""
+    from agents import validation
+    from irw_gym.envs.scenarios import resolve_scenario
+
+    short = resolve_scenario("paper_curve_short")
+    monkeypatch.setattr(validation, "validation_scenarios", lambda n: [short.replace(name=f"v{i}") for i in range(n)])
+    doc = yaml.safe_load(SMOKE_CONFIG)
+    doc["default"].update(vec_env="vector", checkpoint_freq=0, validation={"every_steps": 128, "scenarios": 2})
+    cfg = tmp_path / "v.yaml"
+    cfg.write_text(yaml.safe_dump(doc))
+    rc = train.main(["--config", str(cfg), "--total-timesteps", "256", "--log-folder", str(tmp_path / "logs"),
+                     "--run-name", "v", "--no-progress-bar"])
+    assert rc == 0
+    lines = [json.loads(x) for x in (tmp_path / "logs" / "v" / "validation.jsonl").read_text().splitlines()]
+    assert [d["timesteps"] for d in lines] == [0, 128, 256]
+    for d in lines:
+        assert [r["scenario"] for r in d["scenarios"]] == ["v0", "v1"]
+        # the same scenario twice, the same deterministic policy: the same totals
+        assert d["scenarios"][0]["wear_number_total_N"] == d["scenarios"][1]["wear_number_total_N"] > 0
+        assert d["score_mean"] == pytest.approx(d["scenarios"][0]["score"])
+    assert lines[0]["train_episode_reward_mean"] is None and lines[-1]["wall_s"] >= 0

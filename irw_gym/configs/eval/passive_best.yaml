@@ -16,3 +16,129 @@ results:
     k_psi_over_eq7: 0.168440519687684
     score: 5.9630020602193285
     evaluations: 18
+  5038b3b515e8d175:
+    name: env02
+    vehicle: three_car
+    k_psi_N_m_per_rad: 1300499.9999999998
+    k_psi_over_eq7: 3.0
+    score: 1.4125651641537387
+    evaluations: 13
+  3a9ce78ff5243102:
+    name: env03
+    vehicle: three_car
+    k_psi_N_m_per_rad: 349215.8127015364
+    k_psi_over_eq7: 0.8055728090000841
+    score: 0.1734653968746271
+    evaluations: 13
+  425ce80ccd1c6bdc:
+    name: env04
+    vehicle: three_car
+    k_psi_N_m_per_rad: 431545.56646923005
+    k_psi_over_eq7: 0.9954915028125262
+    score: 0.749496343732455
+    evaluations: 13
+  109032af5dc3ffe9:
+    name: env05
+    vehicle: three_car
+    k_psi_N_m_per_rad: 187542.41388615558
+    k_psi_over_eq7: 0.4326237921249264
+    score: 0.7561909908908458
+    evaluations: 13
+  cc719dc2e093b3bf:
+    name: env06
+    vehicle: three_car
+    k_psi_N_m_per_rad: 484667.73412307934
+    k_psi_over_eq7: 1.118033988749895
+    score: 0.17212555442057204
+    evaluations: 13
+  2c446b94c1246859:
+    name: env07
+    vehicle: three_car
+    k_psi_N_m_per_rad: 615531.5756169091
+    k_psi_over_eq7: 1.4199113624380835
+    score: 0.2011576958138887
+    evaluations: 13
+  4f3763e3b1d50f12:
+    name: env08
+    vehicle: three_car
+    k_psi_N_m_per_rad: 187542.41388615558
+    k_psi_over_eq7: 0.4326237921249264
+    score: 10.953988342054929
+    evaluations: 13
+  90f8a3b9254508c7:
+    name: env09
+    vehicle: three_car
+    k_psi_N_m_per_rad: 0.0
+    k_psi_over_eq7: 0.0
+    score: 6.239831453344798
+    evaluations: 13
+  02e957db58701ed8:
+    name: env10
+    vehicle: three_car
+    k_psi_N_m_per_rad: 187542.41388615558
+    k_psi_over_eq7: 0.4326237921249264
+    score: 3.0328672502309404
+    evaluations: 13
+  7fc6bd9ee2c8a171:
+    name: env11
+    vehicle: three_car
+    k_psi_N_m_per_rad: 216749.99999999997
+    k_psi_over_eq7: 0.5
+    score: 0.8210088052853408
+    evaluations: 13
+  146b1a347930e59d:
+    name: env12
+    vehicle: three_car
+    k_psi_N_m_per_rad: 51167.73412307941
+    k_psi_over_eq7: 0.11803398874989485
+    score: 11.176088168428596
+    evaluations: 13
+  86e1ebe06b1c6e65:
+    name: env13
+    vehicle: three_car
+    k_psi_N_m_per_rad: 247450.64047384763
+    k_psi_over_eq7: 0.5708203932499369
+    score: 1.4634959572434192
+    evaluations: 13
+  6f3e476d3ef15d9e:
+    name: env14
+    vehicle: three_car
+    k_psi_N_m_per_rad: 102335.46824615882
+    k_psi_over_eq7: 0.2360679774997897
+    score: 0.7801300666795674
+    evaluations: 13
+  c7e0357566e21283:
+    name: env15
+    vehicle: three_car
+    k_psi_N_m_per_rad: 484667.73412307934
+    k_psi_over_eq7: 1.118033988749895
+    score: 1.437784530412758
+    evaluations: 13
+  1f5d735931165352:
+    name: env16
+    vehicle: three_car
+    k_psi_N_m_per_rad: 31623.39881538086
+    k_psi_over_eq7: 0.0729490168751577
+    score: 6.417373242518401
+    evaluations: 13
+  1918653b250eb0e8:
+    name: env17
+    vehicle: three_car
+    k_psi_N_m_per_rad: 297125.3202369238
+    k_psi_over_eq7: 0.6854101966249685
+    score: 4.863035261208208
+    evaluations: 13
+  855fc87b24aec570:
+    name: env18
+    vehicle: three_car
+    k_psi_N_m_per_rad: 567458.8670615397
+    k_psi_over_eq7: 1.3090169943749475
+    score: 0.15839067956066227
+    evaluations: 13
+  621a36f4e3a0b7ae:
+    name: env19
+    vehicle: three_car
+    k_psi_N_m_per_rad: 387734.18729846354
+    k_psi_over_eq7: 0.894427190999916
+    score: 0.5156643801098337
+    evaluations: 13
