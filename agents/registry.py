@@ -200,7 +200,7 @@ register_controller("classical_stiffness",
                     kind="classical", residual_base=True)
 register_controller("feedback", lambda: _feedback().FeedbackController("torque"),
                     "sensor-only feedback: PI on each pair's radial error (measured relative yaw - 2 b kappa) over "
-                    "the eq.-(7) spring, with the cant-deficiency stiffness schedule (docs/control.md)",
+                    "the eq.-(7) spring, on curves (docs/control.md)",
                     kind="feedback", residual_base=True)
 register_controller("feedback_stiffness", lambda: _feedback().FeedbackController("stiffness"),
                     "the same law commanded as the coupling stiffness, no passive spring (semi-active)",
@@ -208,9 +208,10 @@ register_controller("feedback_stiffness", lambda: _feedback().FeedbackController
 register_controller("passive_best", lambda: _passive_best().PassiveBest(),
                     "the best constant k_psi of each scenario, searched with hindsight on its plant "
                     "(a reference for every passive design, not deployable)", kind="oracle")
-for _name, _what in (("learned_torque", "shipped PPO residual on `classical` (+-3 kN m), torque mode"),
-                     ("learned_stiffness", "shipped PPO residual on `classical_stiffness` (+-0.45 x eq. 7), "
-                                           "stiffness mode")):
+for _name, _what in (("learned_torque", "shipped PPO residual on `feedback` (+-3 kN m), torque mode, trained on "
+                                        "the envelope: the median of 3 seeds (agents/pretrained/README.md)"),
+                     ("learned_stiffness", "shipped PPO residual on `feedback_stiffness` (+-0.3 x eq. 7), stiffness "
+                                           "mode, trained on the envelope: the median of 3 seeds")):
     _factory, _kwargs = _learned(_name)
     register_controller(_name, _factory, _what, _kwargs, kind="learned")
 _BUILTIN = dict(_REGISTRY)

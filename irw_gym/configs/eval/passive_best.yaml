@@ -142,3 +142,52 @@ results:
     k_psi_over_eq7: 0.894427190999916
     score: 0.5156643801098337
     evaluations: 13
+  b86d4591dcffab3f:
+    name: env20
+    vehicle: three_car
+    k_psi_N_m_per_rad: 0.0
+    k_psi_over_eq7: 0.0
+    score: 9.494547535343619
+    evaluations: 13
+  8e9e69b8cdd7acf0:
+    name: env21
+    vehicle: three_car
+    k_psi_N_m_per_rad: 0.0
+    k_psi_over_eq7: 0.0
+    score: 13.11179969130969
+    evaluations: 13
+  5ff2d42af8962f70:
+    name: env22
+    vehicle: three_car
+    k_psi_N_m_per_rad: 51167.73412307941
+    k_psi_over_eq7: 0.11803398874989485
+    score: 6.824486748384152
+    evaluations: 13
+  c5501152dcad60dc:
+    name: env23
+    vehicle: three_car
+    k_psi_N_m_per_rad: 650249.9999999999
+    k_psi_over_eq7: 1.5
+    score: 3.52054427295107
+    evaluations: 13
+  ee6ebcb7d39a5c39:
+    name: env24
+    vehicle: three_car
+    k_psi_N_m_per_rad: 498524.9999999999
+    k_psi_over_eq7: 1.15
+    score: 0.15345047750658422
+    evaluations: 13
+  4b4a327fcab02319:
+    name: env25
+    vehicle: three_car
+    k_psi_N_m_per_rad: 390149.99999999994
+    k_psi_over_eq7: 0.9
+    score: 9.544898986854347
+    evaluations: 13
+  abf82a56a19861fb:
+    name: env26
+    vehicle: three_car
+    k_psi_N_m_per_rad: 357033.5468246158
+    k_psi_over_eq7: 0.8236067977499789
+    score: 1.311367400972274
+    evaluations: 13
