@@ -155,6 +155,30 @@ class _Vector:
         self.env.step(self.a)
 
 
+class _BareThreads:
+    """n bare simulators (``_Bare``) stepped on min(cores, n) threads: the physics alone, the
+    ceiling of what any threaded vector env can reach on this machine."""
+
+    def __init__(self, n: int, scenario: str, cores: int) -> None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        self.sims = [_Bare(scenario) for _ in range(n)]
+        k = min(cores, n)
+        self.shares = [self.sims[i::k] for i in range(k)]
+        self.pool = ThreadPoolExecutor(max(k - 1, 1))
+
+    @staticmethod
+    def _run(share) -> None:
+        for f in share:
+            f()
+
+    def __call__(self) -> None:
+        futs = [self.pool.submit(self._run, sh) for sh in self.shares[1:]]
+        self._run(self.shares[0])
+        for f in futs:
+            f.result()
+
+
 # ---------------------------------------------------------------------- 4. Humanoid ----
 class _Humanoid:
     def __init__(self) -> None:
@@ -215,15 +239,18 @@ def main(argv=None) -> None:
     ns = [int(x) for x in args.vector_envs.split(",")]
     bare, single, hum = _Bare(args.scenario), _Single(args.scenario), _Humanoid()
     vecs = {n: _Vector(n, args.scenario) for n in ns}
-    for f in (bare, single, hum):  # warm-up
+    bare_threads = {n: _BareThreads(n, args.scenario, cores) for n in (1, 4)}
+    for f in (bare, single, hum, *bare_threads.values()):  # warm-up
         _timed(f, 5)
-    t = {k: [] for k in ["bare", "single", "humanoid", *ns]}
+    t = {k: [] for k in ["bare", "single", "humanoid", *ns, "bare1", "bare4"]}
     for _ in range(args.repeats):
         t["bare"].append(_timed(bare, args.steps) / args.steps)
         t["single"].append(_timed(single, args.steps) / args.steps)
         t["humanoid"].append(_timed(hum, 4 * args.steps) / (4 * args.steps))
         for n in ns:
             t[n].append(_timed(vecs[n], args.steps) / (args.steps * n))  # per agent step
+        for n in (1, 4):
+            t[f"bare{n}"].append(_timed(bare_threads[n], args.steps) / (args.steps * n))
     med = {k: statistics.median(v) for k, v in t.items()}
     parts = env_parts(args.scenario)
     for v in vecs.values():
@@ -248,6 +275,8 @@ def main(argv=None) -> None:
         print(f"{n:6d} {min(cores, n):8d} {sps:14.0f} {sps * CONTROL_DT:17.1f} {med[ns[0]] / med[n]:9.2f}")
     if 4 in ns and 1 in ns:
         print(f"ratio 4 envs / 1 env: {med[1] / med[4]:.2f}")
+    print(f"the physics alone (4 bare simulators on {min(cores, 4)} threads / 1 bare simulator, the same runs): "
+          f"{med['bare1'] / med['bare4']:.2f}")
 
     print(f"\n4. side by side (medians of the same runs)")
     print(f"gymnasium Humanoid-v5     : {1 / med['humanoid']:8.0f} steps/s (real-time factor "

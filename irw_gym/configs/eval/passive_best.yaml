@@ -191,3 +191,108 @@ results:
     k_psi_over_eq7: 0.8236067977499789
     score: 1.311367400972274
     evaluations: 13
+  d129f0d30c9ee4a4:
+    name: env27
+    vehicle: three_car
+    k_psi_N_m_per_rad: 51167.73412307941
+    k_psi_over_eq7: 0.11803398874989485
+    score: 11.21092253861769
+    evaluations: 13
+  b1d94c9dcdb34972:
+    name: env28
+    vehicle: three_car
+    k_psi_N_m_per_rad: 431545.56646923005
+    k_psi_over_eq7: 0.9954915028125262
+    score: 11.732049035930014
+    evaluations: 13
+  0f896cddf220772d:
+    name: env29
+    vehicle: three_car
+    k_psi_N_m_per_rad: 303449.99999999994
+    k_psi_over_eq7: 0.7
+    score: 0.7150235528423983
+    evaluations: 13
+  83db38447dc2739e:
+    name: env30
+    vehicle: three_car
+    k_psi_N_m_per_rad: 921858.7674892121
+    k_psi_over_eq7: 2.1265484832507777
+    score: 5.042715983994028
+    evaluations: 13
+  4926addb23419f90:
+    name: env31
+    vehicle: three_car
+    k_psi_N_m_per_rad: 457129.4335307698
+    k_psi_over_eq7: 1.0545084971874736
+    score: 2.00341997092447
+    evaluations: 13
+  579484fdd21b8ebc:
+    name: env32
+    vehicle: three_car
+    k_psi_N_m_per_rad: 0.0
+    k_psi_over_eq7: 0.0
+    score: 9.084380482225425
+    evaluations: 13
+  2abe5f8bf26c137d:
+    name: env33
+    vehicle: three_car
+    k_psi_N_m_per_rad: 31623.39881538086
+    k_psi_over_eq7: 0.0729490168751577
+    score: 3.1120292346549823
+    evaluations: 13
+  f5c9c50d68680c6b:
+    name: env34
+    vehicle: three_car
+    k_psi_N_m_per_rad: 259177.24165846675
+    k_psi_over_eq7: 0.5978713763747792
+    score: 1.1110967605951614
+    evaluations: 13
+  275570ca63fa7dbb:
+    name: env35
+    vehicle: three_car
+    k_psi_N_m_per_rad: 687845.6162553937
+    k_psi_over_eq7: 1.5867257583746108
+    score: 1.0064004703457026
+    evaluations: 13
+  793edee8544b7008:
+    name: env36
+    vehicle: three_car
+    k_psi_N_m_per_rad: 0.0
+    k_psi_over_eq7: 0.0
+    score: 13.280476372828414
+    evaluations: 13
+  f883dd2dd3f87560:
+    name: env37
+    vehicle: three_car
+    k_psi_N_m_per_rad: 0.0
+    k_psi_over_eq7: 0.0
+    score: 6.813014454338498
+    evaluations: 13
+  1bec70b407a1ee33:
+    name: env38
+    vehicle: three_car
+    k_psi_N_m_per_rad: 0.0
+    k_psi_over_eq7: 0.0
+    score: 6.333788650587564
+    evaluations: 13
+  c56ca4e2e638a421:
+    name: env39
+    vehicle: three_car
+    k_psi_N_m_per_rad: 615531.5756169091
+    k_psi_over_eq7: 1.4199113624380835
+    score: 0.6031558797616349
+    evaluations: 13
+  ab93f4a412d7a60c:
+    name: env40
+    vehicle: three_car
+    k_psi_N_m_per_rad: 516291.1329384602
+    k_psi_over_eq7: 1.1909830056250525
+    score: 5.507421409900781
+    evaluations: 13
+  c6d8e4417929f703:
+    name: env41
+    vehicle: three_car
+    k_psi_N_m_per_rad: 547914.5317538411
+    k_psi_over_eq7: 1.2639320225002102
+    score: 1.6894080817277313
+    evaluations: 13
