@@ -296,3 +296,17 @@ results:
     k_psi_over_eq7: 1.2639320225002102
     score: 1.6894080817277313
     evaluations: 13
+  1524fd4c167ed795:
+    name: env42
+    vehicle: three_car
+    k_psi_N_m_per_rad: 618626.601184619
+    k_psi_over_eq7: 1.4270509831248421
+    score: 2.988245855440047
+    evaluations: 13
+  31bf380725333bf2:
+    name: env43
+    vehicle: three_car
+    k_psi_N_m_per_rad: 346800.0
+    k_psi_over_eq7: 0.8000000000000002
+    score: 0.625015645333421
+    evaluations: 13
