@@ -2,6 +2,27 @@
 description: 'passive_best: the best constant k_psi of each scenario (agents/passive_best.py),
   searched with hindsight by scripts/passive_best.py'
 results:
+  55d8e58d8bfb5d96:
+    name: corner00
+    vehicle: three_car
+    k_psi_N_m_per_rad: 1300499.9999999998
+    k_psi_over_eq7: 3.0
+    score: 5.304252541869975
+    evaluations: 13
+  d10ed53040549899:
+    name: corner01
+    vehicle: three_car
+    k_psi_N_m_per_rad: 1300499.9999999998
+    k_psi_over_eq7: 3.0
+    score: 7.649267985477193
+    evaluations: 13
+  bc8e4b6c1c922482:
+    name: corner02
+    vehicle: three_car
+    k_psi_N_m_per_rad: 231815.17222768877
+    k_psi_over_eq7: 0.5347524157501472
+    score: 4.54566597026848
+    evaluations: 13
   e3912d414d2d0079:
     name: env00
     vehicle: three_car
