@@ -26,6 +26,32 @@ def read(run: Path) -> list[dict]:
     return [json.loads(line) for line in p.read_text().splitlines() if line.strip()]
 
 
+def reward_per_step(run: Path, bins: np.ndarray) -> np.ndarray:
+    """Training reward per agent step of the episodes that ended in each interval (bins[i-1],
+    bins[i]] of timesteps (SB3 Monitor files of the run; the envs step in lockstep, so an
+    episode's end is n_envs x its env's cumulative steps). Per step, so that episodes of
+    different lengths (short ones end first) do not bias it. NaN where no episode ended."""
+    import csv
+
+    files = sorted((run / "monitor").glob("*.monitor.csv"))
+    if not files:
+        raise SystemExit(f"learning_curves: error: no monitor files in {run / 'monitor'}")
+    ends, rs, ls = [], [], []
+    for f in files:
+        rows = list(csv.DictReader(line for line in f.read_text().splitlines() if not line.startswith("#")))
+        cum = np.cumsum([int(r["l"]) for r in rows]) * len(files)
+        ends += list(cum)
+        rs += [float(r["r"]) for r in rows]
+        ls += [int(r["l"]) for r in rows]
+    ends, rs, ls = np.array(ends), np.array(rs), np.array(ls)
+    out = np.full(len(bins), np.nan)
+    for i in range(1, len(bins)):
+        sel = (ends > bins[i - 1]) & (ends <= bins[i])
+        if sel.any():
+            out[i] = rs[sel].sum() / ls[sel].sum()
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", action="append", required=True, help="MODE=RUN_DIR,RUN_DIR,... (repeatable)")
@@ -45,7 +71,7 @@ def main(argv=None) -> int:
     import matplotlib.pyplot as plt
 
     fig, (ax_r, ax_s) = plt.subplots(1, 2, figsize=(11, 4))
-    print("| mode | seeds | timesteps | validation score (mean +- sd) | training episode reward (mean +- sd) |")
+    print("| mode | seeds | timesteps | validation score (mean +- sd) | training reward per step, last interval (mean +- sd) |")
     print("|---|---|---|---|---|")
     for spec in args.runs:
         mode, _, dirs = spec.partition("=")
@@ -53,21 +79,22 @@ def main(argv=None) -> int:
         n = min(len(r) for r in runs)
         t = np.array([r[i]["timesteps"] for i in range(n) for r in runs[:1]])
         score = np.array([[r[i]["score_mean"] for i in range(n)] for r in runs])
-        rew = np.array([[np.nan if r[i]["train_episode_reward_mean"] is None else r[i]["train_episode_reward_mean"]
-                         for i in range(n)] for r in runs])
-        for ax, y in ((ax_r, rew), (ax_s, score)):
-            m, s = np.nanmean(y, axis=0), np.nanstd(y, axis=0)
-            line, = ax.plot(t, m, marker="o", label=f"{mode} ({len(runs)} seeds)")
-            ax.fill_between(t, m - s, m + s, color=line.get_color(), alpha=0.2)
+        rew = np.array([reward_per_step(Path(d), t) for d in dirs.split(",") if d])
+        # reward: intervals of at least half the validation period (the end of a run adds a short one)
+        wide = np.flatnonzero(np.diff(t) >= 0.5 * (t[1] - t[0])) + 1
+        for ax, y, cols in ((ax_r, rew, wide), (ax_s, score, slice(None))):
+            m, s = y[:, cols].mean(axis=0), y[:, cols].std(axis=0)
+            line, = ax.plot(t[cols], m, marker="o", label=f"{mode} ({len(runs)} seeds)")
+            ax.fill_between(t[cols], m - s, m + s, color=line.get_color(), alpha=0.2)
         print(f"| {mode} | {len(runs)} | {int(t[-1])} | {score[:, -1].mean():.3f} +- {score[:, -1].std():.3f} | "
-              f"{np.nanmean(rew[:, -1]):.0f} +- {np.nanstd(rew[:, -1]):.0f} |")
-    ax_r.set(xlabel="timesteps", ylabel="training episode reward (last episodes)", title="reward")
-    ax_s.set(xlabel="timesteps", ylabel="composite score, validation scenarios (lower is better)",
-             title="envelope score (validation)")
+              f"{np.nanmean(rew[:, wide[-1]]):.3f} +- {np.nanstd(rew[:, wide[-1]]):.3f} |")
+    ax_r.set(xlabel="timesteps", ylabel="reward per agent step", title="training reward (episodes ended in each interval)")
+    ax_s.set(xlabel="timesteps", ylabel="mean composite score (lower is better)",
+             title="validation score (6 envelope scenarios)")
     for ax in (ax_r, ax_s):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle("Learning curves, mean +- sd over seeds (timestep 0: the residual base alone)")
+    fig.suptitle("Learning curves, mean +- sd over seeds (validation at timestep 0: the residual base alone)")
     fig.tight_layout()
     with atomic_path(args.out) as tmp:
         fig.savefig(tmp, dpi=110, format="png")

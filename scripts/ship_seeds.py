@@ -5,7 +5,7 @@ median seed.
 For each mode, the runs ``<log-folder>/<mode>_s<seed>`` (irw-train with a ``validation``
 section) are copied to ``agents/pretrained/seeds/learned_<mode>_s<seed>.zip`` (the policy) and
 ``agents/pretrained/seeds/learned_<mode>_s<seed>/`` (``validation.jsonl``, ``train_info.json``,
-``command.txt``, ``config.yaml``: the learning curve and how it was made). The seeds are ranked
+``command.txt``, ``config.yaml``, ``monitor/``: the learning curve and how it was made). The seeds are ranked
 by the mean validation score of their final evaluation (validation scenarios, not the
 envelope suite); the median one is copied to ``agents/pretrained/learned_<mode>.zip``. Never a
 pick of the best. Existing files are replaced only with ``--force``::
@@ -64,6 +64,8 @@ def main(argv=None) -> int:
             for f in FILES:
                 if (p / f).is_file():
                     shutil.copyfile(p / f, PRETRAINED / "seeds" / name / f)
+            if (p / "monitor").is_dir():
+                shutil.copytree(p / "monitor", PRETRAINED / "seeds" / name / "monitor", dirs_exist_ok=True)
             print(f"{name}: final validation score {scores[p]:.4f}" + ("  <- median: shipped as "
                                                                          f"learned_{mode}.zip" if p == median else ""))
         shutil.copyfile(median / "model.zip", PRETRAINED / f"learned_{mode}.zip")

@@ -23,6 +23,97 @@ results:
     k_psi_over_eq7: 0.5347524157501472
     score: 4.54566597026848
     evaluations: 13
+  f2022e627bf42bf0:
+    name: corner03
+    vehicle: three_car
+    k_psi_N_m_per_rad: 346800.0
+    k_psi_over_eq7: 0.8000000000000002
+    score: 5.606241771875863
+    evaluations: 13
+  fef1cc8a256ec951:
+    name: corner04
+    vehicle: three_car
+    k_psi_N_m_per_rad: 1300499.9999999998
+    k_psi_over_eq7: 3.0
+    score: 4.27196567899669
+    evaluations: 13
+  badcfabf9e57ea93:
+    name: corner05
+    vehicle: three_car
+    k_psi_N_m_per_rad: 165582.26587692054
+    k_psi_over_eq7: 0.3819660112501051
+    score: 5.9491651054918595
+    evaluations: 13
+  577602eaa3c12ea6:
+    name: corner06
+    vehicle: three_car
+    k_psi_N_m_per_rad: 1300499.9999999998
+    k_psi_over_eq7: 3.0
+    score: 4.626233005390684
+    evaluations: 13
+  09f319e197fbb996:
+    name: corner07
+    vehicle: three_car
+    k_psi_N_m_per_rad: 297125.3202369238
+    k_psi_over_eq7: 0.6854101966249685
+    score: 6.549182230116968
+    evaluations: 13
+  ee455de34c691d73:
+    name: corner08
+    vehicle: three_car
+    k_psi_N_m_per_rad: 0.0
+    k_psi_over_eq7: 0.0
+    score: 1.4035184583855989
+    evaluations: 13
+  4207874e79405dfd:
+    name: corner09
+    vehicle: three_car
+    k_psi_N_m_per_rad: 0.0
+    k_psi_over_eq7: 0.0
+    score: 2.472101266335632
+    evaluations: 13
+  b4c35774e5dcc342:
+    name: corner10
+    vehicle: three_car
+    k_psi_N_m_per_rad: 31623.39881538086
+    k_psi_over_eq7: 0.0729490168751577
+    score: 1.3668516983903776
+    evaluations: 13
+  22508cb9b92a6f83:
+    name: corner11
+    vehicle: three_car
+    k_psi_N_m_per_rad: 31623.39881538086
+    k_psi_over_eq7: 0.0729490168751577
+    score: 2.4491943206950366
+    evaluations: 13
+  ef6b529809cb5fc3:
+    name: corner12
+    vehicle: three_car
+    k_psi_N_m_per_rad: 0.0
+    k_psi_over_eq7: 0.0
+    score: 6.627105489784122
+    evaluations: 13
+  8048edca96ddfeb8:
+    name: corner13
+    vehicle: three_car
+    k_psi_N_m_per_rad: 650249.9999999999
+    k_psi_over_eq7: 1.5
+    score: 9.308906819197968
+    evaluations: 13
+  02374212a146cd14:
+    name: corner14
+    vehicle: three_car
+    k_psi_N_m_per_rad: 0.0
+    k_psi_over_eq7: 0.0
+    score: 7.179361204508707
+    evaluations: 13
+  ef1b435f4a90afda:
+    name: corner15
+    vehicle: three_car
+    k_psi_N_m_per_rad: 1300499.9999999998
+    k_psi_over_eq7: 3.0
+    score: 10.512351975206323
+    evaluations: 13
   e3912d414d2d0079:
     name: env00
     vehicle: three_car
