@@ -114,6 +114,34 @@ results:
     k_psi_over_eq7: 3.0
     score: 10.512351975206323
     evaluations: 13
+  6d20e48ea9bc7624:
+    name: corner16
+    vehicle: three_car
+    k_psi_N_m_per_rad: 247450.64047384763
+    k_psi_over_eq7: 0.5708203932499369
+    score: 2.3498958038582347
+    evaluations: 13
+  002e12b88c30f57f:
+    name: corner17
+    vehicle: three_car
+    k_psi_N_m_per_rad: 1300499.9999999998
+    k_psi_over_eq7: 3.0
+    score: 2.3499965087430676
+    evaluations: 13
+  b0f06f98d0885920:
+    name: corner18
+    vehicle: three_car
+    k_psi_N_m_per_rad: 216749.99999999997
+    k_psi_over_eq7: 0.5
+    score: 1.0399361175370203
+    evaluations: 13
+  ac7709163f57e7ef:
+    name: corner19
+    vehicle: three_car
+    k_psi_N_m_per_rad: 216749.99999999997
+    k_psi_over_eq7: 0.5
+    score: 1.0399361175371644
+    evaluations: 13
   e3912d414d2d0079:
     name: env00
     vehicle: three_car
