@@ -83,7 +83,7 @@ def _callback_class():
 
         def _on_training_start(self) -> None:
             if self.num_timesteps == 0:
-                self._evaluate()  # the base controller alone: the curve's starting point
+                self._evaluate()  # the untrained policy (near-zero residual): the curve's starting point
             self._next = (self.num_timesteps // self.every + 1) * self.every
 
         def _on_step(self) -> bool:

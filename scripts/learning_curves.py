@@ -94,7 +94,7 @@ def main(argv=None) -> int:
     for ax in (ax_r, ax_s):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle("Learning curves, mean +- sd over seeds (validation at timestep 0: the residual base alone)")
+    fig.suptitle("Learning curves, mean +- sd over seeds (validation at timestep 0: the untrained policy, about the residual base)")
     fig.tight_layout()
     with atomic_path(args.out) as tmp:
         fig.savefig(tmp, dpi=110, format="png")

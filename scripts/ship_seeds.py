@@ -23,7 +23,29 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PRETRAINED = ROOT / "agents" / "pretrained"
-FILES = ("validation.jsonl", "train_info.json", "command.txt", "config.yaml")
+FILES = ("validation.jsonl", "train_info.json", "config.yaml")
+
+
+def portable_command(text: str) -> str:
+    """The run's irw-train command without the machine's paths: the log folder as ``runs/envelope``
+    and no ``# cwd`` / ``# python`` lines."""
+    line = text.splitlines()[0]
+    return re.sub(r"--log-folder \S+", "--log-folder runs/envelope", line) + "\n"
+
+
+def scrub_zip(src: Path, dst: Path) -> None:
+    """Copy an SB3 policy zip with its TensorBoard log path (a path of the training machine,
+    unused when loading) set to null."""
+    import zipfile
+
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "data":
+                doc = json.loads(data)
+                doc["tensorboard_log"] = None
+                data = json.dumps(doc, indent=4).encode()
+            zout.writestr(item, data)
 
 
 def final_score(run: Path) -> float:
@@ -60,7 +82,8 @@ def main(argv=None) -> int:
         for p in runs:
             name = f"learned_{mode}_s{p.name.rsplit('_s', 1)[1]}"
             (PRETRAINED / "seeds" / name).mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(p / "model.zip", PRETRAINED / "seeds" / f"{name}.zip")
+            scrub_zip(p / "model.zip", PRETRAINED / "seeds" / f"{name}.zip")
+            (PRETRAINED / "seeds" / name / "command.txt").write_text(portable_command((p / "command.txt").read_text()))
             for f in FILES:
                 if (p / f).is_file():
                     shutil.copyfile(p / f, PRETRAINED / "seeds" / name / f)
@@ -68,7 +91,7 @@ def main(argv=None) -> int:
                 shutil.copytree(p / "monitor", PRETRAINED / "seeds" / name / "monitor", dirs_exist_ok=True)
             print(f"{name}: final validation score {scores[p]:.4f}" + ("  <- median: shipped as "
                                                                          f"learned_{mode}.zip" if p == median else ""))
-        shutil.copyfile(median / "model.zip", PRETRAINED / f"learned_{mode}.zip")
+        scrub_zip(median / "model.zip", PRETRAINED / f"learned_{mode}.zip")
     return 0
 
 

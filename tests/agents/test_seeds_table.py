@@ -1,0 +1,70 @@
+"""scripts/seeds_table.py (mean +- sd over seeds) and scripts/ship_seeds.py's path scrubbing,
+on hand-made inputs."""
+import importlib.util
+import json
+import zipfile
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _script(name):
+    spec = importlib.util.spec_from_file_location(name, REPO / "scripts" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _r(controller, scenario, wear, track="curve"):
+    return {"scenario": scenario, "controller": controller, "scenario_fields": {"track": track},
+            "totals": {"wear_number_total_N": wear, "flange_contact_share": 0.1, "max_Y_over_Q": 0.3,
+                       "derailed": False, "restoring_distance_m": 40.0 if track == "tangent" else None}}
+
+
+def test_mean_and_sd_over_seeds(tmp_path, capsys):
+    res = [_r("coupled_eq7", "a", 100.0), _r("coupled_eq7", "b", 300.0), _r("coupled_eq7", "t", 5.0, "tangent")]
+    for seed, (wa, wb) in enumerate([(100.0, 300.0), (50.0, 250.0), (150.0, 350.0)]):  # totals 400, 300, 500
+        res += [_r(f"learned_x_s{seed}", "a", wa), _r(f"learned_x_s{seed}", "b", wb),
+                _r(f"learned_x_s{seed}", "t", 5.0, "tangent")]
+    f = tmp_path / "r.json"
+    f.write_text(json.dumps({"results": res}))
+    assert _script("seeds_table").main([str(f)]) == 0
+    out = capsys.readouterr().out
+    row = next(line for line in out.splitlines() if line.startswith("| learned_x |"))
+    assert "| 3 | 400 ± 100 | 1.000 ± 0.250 |" in row  # sample sd (ddof 1)
+    # scenarios with a loss (> 1.05 x eq. 7 + 20 N): seed 0 none, seed 1 none, seed 2 both curves
+    assert "| 0.7 ± 1.2 |" in row
+
+
+def test_needs_the_reference(tmp_path, capsys):
+    f = tmp_path / "r.json"
+    f.write_text(json.dumps({"results": [_r("learned_x_s0", "a", 1.0)]}))
+    assert _script("seeds_table").main([str(f)]) == 2
+    assert "coupled_eq7" in capsys.readouterr().err
+
+
+def test_shipped_files_carry_no_machine_path(tmp_path):
+    ship = _script("ship_seeds")
+    assert ship.portable_command("irw-train --config c.yaml --seed 1 --log-folder /some/abs/dir --run-name x\n"
+                                 "# cwd: /some/where\n") == \
+        "irw-train --config c.yaml --seed 1 --log-folder runs/envelope --run-name x\n"
+    src, dst = tmp_path / "a.zip", tmp_path / "b.zip"
+    with zipfile.ZipFile(src, "w") as z:
+        z.writestr("data", json.dumps({"tensorboard_log": "/some/abs/dir/tb", "gamma": 0.99}))
+        z.writestr("policy.pth", b"\x00\x01")
+    ship.scrub_zip(src, dst)
+    with zipfile.ZipFile(dst) as z:
+        assert json.loads(z.read("data")) == {"tensorboard_log": None, "gamma": 0.99}
+        assert z.read("policy.pth") == b"\x00\x01"
+
+
+@pytest.mark.parametrize("mode", ["torque", "stiffness"])
+def test_shipped_seeds_are_complete(mode):
+    seeds = sorted((REPO / "agents" / "pretrained" / "seeds").glob(f"learned_{mode}_s*.zip"))
+    assert len(seeds) >= 3
+    for z in seeds:
+        folder = z.with_suffix("")
+        assert (folder / "validation.jsonl").is_file() and (folder / "train_info.json").is_file()
+        assert json.loads(zipfile.ZipFile(z).read("data"))["tensorboard_log"] is None  # no path of the machine
