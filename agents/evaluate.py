@@ -653,17 +653,13 @@ def summary_table(results: list[dict], controllers: list[str], reference: str = 
 #: The per-scenario rule of the "Learned steering" issue, against the reference controller r:
 #: wear <= 1.05 r + 20 N (curves), flange share <= r + 0.02, max Y/Q <= 1.02 r + 0.01, no
 #: derailment, restoring distance <= 1.05 r (tangents).
-TARGET_RULES = {
-    "wear": lambda c, r: c["wear_number_total_N"] <= 1.05 * r["wear_number_total_N"] + 20.0,
-    "flange": lambda c, r: c["flange_contact_share"] <= r["flange_contact_share"] + 0.02,
-    "Y/Q": lambda c, r: c["max_Y_over_Q"] <= 1.02 * r["max_Y_over_Q"] + 0.01,
-    "derailment": lambda c, r: not c["derailed"],
-    "restoring": lambda c, r: c["restoring_distance_m"] <= 1.05 * r["restoring_distance_m"],
+TARGET_RULES = {  # rule name: (total key, holds(controller value, reference value))
+    "wear": ("wear_number_total_N", lambda c, r: c <= 1.05 * r + 20.0),
+    "flange": ("flange_contact_share", lambda c, r: c <= r + 0.02),
+    "Y/Q": ("max_Y_over_Q", lambda c, r: c <= 1.02 * r + 0.01),
+    "derailment": ("derailed", lambda c, r: not c),
+    "restoring": ("restoring_distance_m", lambda c, r: c <= 1.05 * r),
 }
-
-
-_TARGET_KEYS = {"wear": "wear_number_total_N", "flange": "flange_contact_share", "Y/Q": "max_Y_over_Q",
-                "derailment": "derailed", "restoring": "restoring_distance_m"}
 TARGET_NOTE = ("a loss: wear > 1.05 x eq. 7 + 20 N on a curve, flange share > eq. 7 + 0.02, max Y/Q > 1.02 x "
                "eq. 7 + 0.01, a derailment, restoring distance > 1.05 x eq. 7 on a tangent")
 
@@ -686,13 +682,12 @@ def target_losses(results: list[dict], reference: str = "coupled_eq7") -> dict[s
             if name not in ref:
                 continue
             ct, rt = r["totals"], ref[name]["totals"]
-            for k, rule in TARGET_RULES.items():
+            for k, (key, holds) in TARGET_RULES.items():
                 if (k == "wear" and _is_tangent(r)) or (k == "restoring" and not _is_tangent(r)):
                     continue
-                key = _TARGET_KEYS[k]
                 if ct.get(key) is None or rt.get(key) is None:
                     continue
-                if not rule(ct, rt):
+                if not holds(ct[key], rt[key]):
                     losses[k].append(name)
         out[c] = losses
     return out
