@@ -778,6 +778,59 @@ def scenario_figure(sname: str, rs: list[dict], colors: Mapping):
     return fig
 
 
+MAX_BAR_SCENARIOS = 16  # a larger suite gets the ratio map instead of the bar chart
+
+
+def _ratio_map(path: Path, ok: list[dict], scen: list[str], controllers: list[str], tangent: Mapping) -> Path:
+    """The summary of a large suite: per scenario and controller the IRW wear (curves) or the
+    restoring distance (tangents) as a ratio to the reference (coupled_eq7, else the first
+    controller), on a log colour scale; right, the totals of summary_table as ratios."""
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+
+    ref = "coupled_eq7" if "coupled_eq7" in controllers else controllers[0]
+    val = {(r["scenario"], r["controller"]): r["totals"] for r in ok}
+
+    def metric(s, c):
+        t, tr = val.get((s, c)), val.get((s, ref))
+        key = "restoring_distance_m" if tangent.get(s) else "wear_number_total_N"
+        if t is None or tr is None or t.get(key) is None or not tr.get(key):
+            return np.nan
+        return max(t[key], 1e-9) / tr[key]
+
+    order = sorted(scen, key=lambda s: (bool(tangent.get(s)), s))
+    m = np.array([[metric(s, c) for s in order] for c in controllers])
+    fig, (ax, axb) = plt.subplots(1, 2, figsize=(min(4 + 0.22 * len(order), 30), 1.2 + 0.38 * len(controllers)),
+                                  gridspec_kw={"width_ratios": [max(len(order) / 6, 3), 1]})
+    im = ax.imshow(np.clip(m, 0.25, 4.0), aspect="auto", cmap="RdBu_r", norm=LogNorm(0.25, 4.0))
+    ax.set_yticks(range(len(controllers)))
+    ax.set_yticklabels(controllers, fontsize=7)
+    ax.set_xticks(range(len(order)))
+    ax.set_xticklabels(order, rotation=90, fontsize=6)
+    nc = sum(not tangent.get(s) for s in order)
+    ax.axvline(nc - 0.5, color="k", lw=1.0)
+    ax.set_title(f"vs {ref}: IRW wear on curves (left of the line), restoring distance on tangents (right)",
+                 fontsize=8)
+    cb = fig.colorbar(im, ax=ax, fraction=0.02, pad=0.01)
+    cb.ax.minorticks_off()
+    cb.set_ticks([0.25, 0.5, 1, 2, 4])
+    cb.set_ticklabels(["≤ 0.25", "0.5", "1", "2", "≥ 4"], fontsize=7)
+    curves = [s for s in order if not tangent.get(s)]
+    tot = {c: sum(val[(s, c)]["wear_number_total_N"] or 0.0 for s in curves if (s, c) in val) for c in controllers}
+    ratio = [tot[c] / tot[ref] if tot[ref] else np.nan for c in controllers]
+    axb.barh(range(len(controllers)), ratio, color="0.5")
+    axb.axvline(1.0, color="k", lw=0.8)
+    axb.set_yticks(range(len(controllers)))
+    axb.set_yticklabels([])
+    axb.set_ylim(len(controllers) - 0.5, -0.5)
+    axb.set_xlabel("total curve wear / reference", fontsize=8)
+    axb.grid(axis="x", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
 def plot_results(out: Path, results: list[dict], controllers: list[str]) -> list[Path]:
     import matplotlib
 
@@ -790,7 +843,8 @@ def plot_results(out: Path, results: list[dict], controllers: list[str]) -> list
     for r in results:
         if r["scenario"] not in scen:
             scen.append(r["scenario"])
-    colors = {c: plt.cm.tab10(i % 10) for i, c in enumerate(controllers)}
+    cmap = plt.cm.tab10 if len(controllers) <= 10 else plt.cm.tab20  # one colour per controller up to 20
+    colors = {c: cmap(i % cmap.N) for i, c in enumerate(controllers)}
     for sname in scen:
         rs = [r for r in results if r["scenario"] == sname and "error" not in r and r.get("_history")]
         if not rs or not rs[0]["_history"]["names"]:
@@ -808,6 +862,9 @@ def plot_results(out: Path, results: list[dict], controllers: list[str]) -> list
                     ("flange_contact_share", "flange-contact share", None),
                     ("restoring_distance_m", "restoring distance,\ntangents only [m]", "tangent"),
                     ("score", "composite score", None))
+        if len(scen) > MAX_BAR_SCENARIOS:
+            files.append(_ratio_map(out / "summary.png", ok, scen, controllers, tangent))
+            return files
         fig, axes = plt.subplots(len(metrics_), 1, figsize=(max(8, 0.9 * len(scen) * len(controllers) / 3), 11), squeeze=False)
         width = 0.8 / max(len(controllers), 1)
         x = np.arange(len(scen))
