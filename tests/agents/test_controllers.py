@@ -265,12 +265,12 @@ def test_bare_policy_zip_exits_2_in_irw_eval(tmp_path, capsys):
 
 def test_agents_have_no_import_cycle():
     """The agents modules import one way: sb3io <- controllers <- registry <- evaluate <- tuning
-    (train reads sb3io and the registry); no module imports one further down (not even inside
-    a function)."""
+    (train reads sb3io, the registry and validation, which runs the evaluator); no module imports
+    one further down (not even inside a function)."""
     import ast
 
-    order = ["sb3io", "controllers", "registry", "evaluate", "tuning"]
-    allowed_train = {"agents.sb3io", "agents.registry", "agents.controllers"}
+    order = ["sb3io", "controllers", "registry", "evaluate", "validation", "tuning"]
+    allowed_train = {"agents.sb3io", "agents.registry", "agents.controllers", "agents.validation"}
     for i, mod in enumerate(order + ["train"]):
         tree = ast.parse((Path(C.__file__).parent / f"{mod}.py").read_text())
         imported = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}

@@ -85,7 +85,8 @@ def test_table_renders(tiny_eval):
                 assert lines[j].count("|") == n, lines[j]
                 j += 1
     headers = _header_cells(md)
-    assert len(headers) == 2 and "max abs α [mrad]" in headers[0]
+    assert len(headers) == 3 and "max abs α [mrad]" in headers[0]
+    assert "scenarios with a loss" in headers[2]  # the losses to coupled_eq7
     assert "nan" not in md.lower()
     restore = headers[0].index("restore [m]")
     row = next(ln for ln in lines if ln.startswith("| paper_curve_short"))
