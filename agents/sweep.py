@@ -753,9 +753,12 @@ def _run(args, argv_list, sweep: dict, out: Path) -> int:
     print(md)
     unfinished = sum(r["status"] == "unfinished" for r in rows)
     errored = sum(r["status"] == "error" for r in rows)
+    # a Ctrl-C between two trials ends Tune before it has made the next ones: not started, not done
+    not_started = max(n_trials(sweep) - len(rows), 0)
     print(f"irw-sweep: {len(rows)} trials in {wall:.0f} s: {len(rows) - unfinished - errored} ended, {errored} failed, "
-          f"{unfinished} unfinished; summary in {out}/summary.md, summary.csv, summary.json")
-    if unfinished:
+          f"{unfinished} unfinished" + (f", {not_started} not started" if not_started else "")
+          + f"; summary in {out}/summary.md, summary.csv, summary.json")
+    if unfinished or not_started:
         print(f"irw-sweep: interrupted; continue with: irw-sweep --resume {out}", file=sys.stderr)
         return 130
     _discard_previous(out)

@@ -236,7 +236,9 @@ def test_tiny_sweep_interrupted_and_resumed(ray_cluster, tmp_path):
     assert proc.returncode == 130, log
     assert f"irw-sweep --resume {out}" in log
     first = json.loads((out / "summary.json").read_text())["trials"]
-    assert [r["status"] for r in first] == ["finished", "unfinished"], log
+    # the second trial is unfinished, or not made yet when the Ctrl-C came between the two
+    statuses = [r["status"] for r in first]
+    assert statuses == ["finished", "unfinished"] or (statuses == ["finished"] and "1 not started" in log), log
     done_dir = out / first[0]["run_dir"]
     info_before = (done_dir / "train_info.json").read_text()
     mtime = (done_dir / "model.zip").stat().st_mtime_ns
@@ -250,7 +252,7 @@ def test_tiny_sweep_interrupted_and_resumed(ray_cluster, tmp_path):
     assert (done_dir / "train_info.json").read_text() == info_before  # not trained again
     assert (done_dir / "model.zip").stat().st_mtime_ns == mtime
     rows = json.loads((out / "summary.json").read_text())["trials"]
-    assert [r["trial"] for r in rows] == [r["trial"] for r in first]
+    assert [r["trial"] for r in rows][:len(first)] == [r["trial"] for r in first] and len(rows) == 2
     assert [r["params"]["hyperparams.learning_rate"] for r in rows] == [3e-4, 1e-4]
     for r in rows:
         assert r["status"] == "finished" and r["seed"] == 1 and r["timesteps"] == 256, r
