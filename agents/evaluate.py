@@ -191,13 +191,11 @@ def load_suite(spec: str | Path) -> dict:
     """``{"name", "description", "scenarios": [Scenario, ...]}`` from a suite name or file."""
     import yaml
 
-    p = Path(spec)
-    if not p.is_file():
-        cand = SUITE_DIR / f"{spec}.yaml"
-        if not cand.is_file():
-            known = sorted(f.stem for f in SUITE_DIR.glob("*.yaml")) if SUITE_DIR.is_dir() else []
-            raise UsageError(f"--suite {spec!r}: no such file and no suite of that name in {SUITE_DIR} (known: {known})")
-        p = cand
+    from irw_gym.cli.common import packaged_file
+
+    p, known = packaged_file(spec, SUITE_DIR)
+    if p is None:
+        raise UsageError(f"--suite {spec!r}: no such file and no suite of that name in {SUITE_DIR} (known: {known})")
     try:
         data = yaml.safe_load(p.read_text())
     except yaml.YAMLError as exc:

@@ -27,6 +27,8 @@ import math
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
+import numpy as np
+
 from agents.controllers import Controller
 
 GRID = (0.0, 0.5, 0.7, 0.8, 0.9, 1.0, 1.15, 1.5, 3.0)  # x k_psi(eq. 7)
@@ -141,8 +143,6 @@ class PassiveBest(Controller):
         u.sim.set_coupling_stiffness(self.k_psi)
 
     def _act(self, obs, deterministic):
-        import numpy as np
-
         return np.zeros(self.n_couplings)
 
     def describe(self):

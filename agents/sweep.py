@@ -74,7 +74,7 @@ from typing import Any, Mapping
 
 import yaml
 
-from irw_gym.cli.common import CONFIG_DIR, ArgumentParser
+from irw_gym.cli.common import CONFIG_DIR, ArgumentParser, packaged_file
 from irw_gym.cli.outputs import OutputError
 
 SWEEP_DIR = CONFIG_DIR / "sweep"
@@ -188,13 +188,9 @@ def load_sweep(spec: str | Path, total_timesteps: int | None = None) -> dict:
     ``{"name", "description", "base", "config", "env", "seeds", "grid", "set", "search", "space",
     "num_samples", "search_seed", "total_timesteps", "resources", "max_concurrent", "reward_window"}``
     with ``base`` the resolved training config. UsageError (one line) for the first bad value."""
-    p = Path(spec)
-    if not p.is_file():
-        cand = SWEEP_DIR / f"{spec}.yaml"
-        if not cand.is_file():
-            known = sorted(f.stem for f in SWEEP_DIR.glob("*.yaml")) if SWEEP_DIR.is_dir() else []
-            raise UsageError(f"--sweep {spec!r}: no such file and no packaged sweep of that name (known: {known})")
-        p = cand
+    p, known = packaged_file(spec, SWEEP_DIR)
+    if p is None:
+        raise UsageError(f"--sweep {spec!r}: no such file and no packaged sweep of that name (known: {known})")
     try:
         data = yaml.load(p.read_text(), Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:

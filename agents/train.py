@@ -83,7 +83,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from agents import sb3io
-from irw_gym.cli.common import CONFIG_DIR, ArgumentParser
+from irw_gym.cli.common import CONFIG_DIR, ArgumentParser, packaged_file
 from irw_gym.cli.outputs import OutputError, atomic_write, check_output_dir, discard, restore, set_aside, write_json
 
 DEFAULT_ENV_ID = "irw_gym/CoupledBogie-v0"
@@ -212,14 +212,10 @@ def deep_merge(base: Mapping, over: Mapping) -> dict:
 
 def resolve_config_path(spec: str | Path) -> Path:
     """A config file path, or the name of a packaged config (``ppo_torque`` -> irw_gym/configs/train/)."""
-    p = Path(spec)
-    if p.is_file():
-        return p
-    cand = CONFIG_DIR / "train" / f"{spec}.yaml"
-    if cand.is_file():
-        return cand
-    known = sorted(f.stem for f in (CONFIG_DIR / "train").glob("*.yaml"))
-    raise ConfigError(f"config file not found: {p} (nor a packaged config of that name; packaged: {known})")
+    p, known = packaged_file(spec, CONFIG_DIR / "train")
+    if p is None:
+        raise ConfigError(f"config file not found: {Path(spec)} (nor a packaged config of that name; packaged: {known})")
+    return p
 
 
 def load_config(path: str | Path, env_id: str = DEFAULT_ENV_ID) -> dict:

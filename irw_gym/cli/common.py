@@ -15,6 +15,19 @@ from pathlib import Path
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
 
 
+def packaged_file(spec, folder: Path) -> tuple[Path | None, list[str]]:
+    """A YAML file given as a path or as the name of a packaged one in ``folder``
+    (``ppo_torque`` -> ``folder/ppo_torque.yaml``): (the path, or None when neither exists; the
+    packaged names, for the caller's error message)."""
+    p = Path(spec)
+    if p.is_file():
+        return p, []
+    cand = folder / f"{spec}.yaml"
+    if cand.is_file():
+        return cand, []
+    return None, sorted(f.stem for f in folder.glob("*.yaml")) if folder.is_dir() else []
+
+
 def version_string() -> str:
     from irw_gym import __version__
 
