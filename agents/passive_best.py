@@ -14,7 +14,7 @@ optimum), then golden-section refinement of k over the bracket around the best g
 flanges (34 N), 0.75 k7 and 0.85 k7 give 1900 N (docs/control.md); a grid alone misses it.
 
 The search costs ``len(GRID) + REFINE_STEPS`` episodes per scenario. Results are kept in a
-table (``configs/eval/passive_best.yaml``: scenario fingerprint -> k_psi, written by
+table (``configs/passive_best.yaml``: scenario fingerprint -> k_psi, written by
 ``python scripts/passive_best.py --suite NAME``); the controller uses the table where it
 holds the scenario and searches otherwise.
 """
@@ -33,7 +33,7 @@ from agents.controllers import Controller
 
 GRID = (0.0, 0.5, 0.7, 0.8, 0.9, 1.0, 1.15, 1.5, 3.0)  # x k_psi(eq. 7)
 REFINE_STEPS = 4
-TABLE_FILE = Path(__file__).resolve().parents[1] / "irw_gym" / "configs" / "eval" / "passive_best.yaml"
+TABLE_FILE = Path(__file__).resolve().parents[1] / "irw_gym" / "configs" / "passive_best.yaml"
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 
 

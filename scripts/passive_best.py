@@ -1,6 +1,6 @@
 #!/usr/bin/env python
 """Search passive_best's constant k_psi for every scenario of evaluation suites and store them
-in irw_gym/configs/eval/passive_best.yaml (scenario fingerprint -> k_psi, score, name), the table
+in irw_gym/configs/passive_best.yaml (scenario fingerprint -> k_psi, score, name), the table
 the ``passive_best`` controller reads before searching itself (agents/passive_best.py).
 
     python scripts/passive_best.py --suite default --suite envelope [--workers 2] [--quick]
