@@ -81,16 +81,29 @@ class ActionOffsetWrapper(gym.ActionWrapper):
         return residual_action(action, None, self.offset, self.scale)
 
 
+def curve_gate(env, observation) -> np.ndarray:
+    """1.0 per coupling whose track-database curvature (the observation's ``curvature`` block,
+    unscaled with the env's observation table) is at least :data:`TANGENT_CURVATURE` (the
+    tangent test of the classical schedule and of the feedback PI), else 0.0; shape
+    ``observation.shape[:-1] + (n_couplings,)``. ``env``: the unwrapped env."""
+    sl = env.observation_structure["curvature"]
+    kappa = np.asarray(observation, dtype=np.float64)[..., sl] * env.obs_table.scale[sl]
+    return (np.abs(kappa) >= TANGENT_CURVATURE).astype(np.float64)
+
+
 class ResidualWrapper(gym.Wrapper):
-    """env action = clip(base controller's action + offset + scale x agent action, -1, 1).
+    """env action = clip(base controller's action + offset + scale x gate x agent action, -1, 1).
 
     Residual RL on top of a non-learned controller (a :class:`Controller`, e.g. the registry's
     ``classical``): the base is bound to the env after every reset (its ``bind`` hook) and
-    acts on the latest observation. Used by ``irw-train`` for the config key
-    ``residual_base`` and reproduced by :class:`LearnedPolicy` at evaluation.
+    acts on the latest observation. ``gate`` is 1, or with ``curves_only`` the
+    :func:`curve_gate` of the observation: 1 for a coupling on a curve, 0 on tangent track,
+    where the base acts alone. Used by ``irw-train`` for the config keys ``residual_base`` /
+    ``residual_curves_only`` and reproduced by :class:`LearnedPolicy` at evaluation.
     """
 
-    def __init__(self, env: gym.Env, base: "Controller", offset: float = 0.0, scale: float = 1.0):
+    def __init__(self, env: gym.Env, base: "Controller", offset: float = 0.0, scale: float = 1.0,
+                 curves_only: bool = False):
         super().__init__(env)
         if not isinstance(base, Controller):
             raise TypeError(f"base must be a Controller (agents.registry.make_controller(name)), got {base!r}")
@@ -98,6 +111,7 @@ class ResidualWrapper(gym.Wrapper):
         self.base_name = base.name
         self.offset = float(offset)
         self.scale = float(scale)
+        self.curves_only = bool(curves_only)
         self._obs = None
 
     def reset(self, **kwargs):
@@ -107,7 +121,8 @@ class ResidualWrapper(gym.Wrapper):
         return obs, info
 
     def step(self, action):
-        a = residual_action(action, self.base.predict(self._obs)[0], self.offset, self.scale)
+        scale = self.scale * curve_gate(self.env.unwrapped, self._obs) if self.curves_only else self.scale
+        a = residual_action(action, self.base.predict(self._obs)[0], self.offset, scale)
         obs, r, term, trunc, info = self.env.step(a)
         self._obs = obs
         return obs, r, term, trunc, info
@@ -481,6 +496,10 @@ class LearnedPolicy(Controller):
         self.config = dict(config or {})
         self.action_offset = float(self.config.get("action_offset", 0.0) or 0.0)
         self.action_scale = float(self.config.get("action_scale", 1.0) or 1.0)
+        self.curves_only = self.config.get("residual_curves_only", False)
+        if not isinstance(self.curves_only, bool) or (self.curves_only and not self.config.get("residual_base")):
+            raise ValueError(f"{name}: residual_curves_only must be true or false and true only with a "
+                             f"residual_base, got {self.curves_only!r}")
         if self.config.get("residual_base") and base is None:
             raise ValueError(f"{name}: the policy is a residual on {self.config['residual_base']!r}: give its base "
                              "controller (agents.registry.load_policy does)")
@@ -528,12 +547,14 @@ class LearnedPolicy(Controller):
         act, state = self.model.predict(self.normalize(obs), state=state, episode_start=episode_start,
                                         deterministic=deterministic)
         base = self.base.predict(obs)[0] if self.base is not None else None  # residual policy
-        return residual_action(act, base, self.action_offset, self.action_scale).astype(np.float32), state
+        scale = self.action_scale * curve_gate(self.env, obs) if self.curves_only else self.action_scale
+        return residual_action(act, base, self.action_offset, scale).astype(np.float32), state
 
     def describe(self):
         return {**super().describe(), "path": self.path, "algo": self.config.get("algo"),
                 "env_kwargs": self.env_kwargs, "action_offset": self.action_offset, "action_scale": self.action_scale,
-                "residual_base": self.config.get("residual_base"), "parts": self.sources}
+                "residual_base": self.config.get("residual_base"), "residual_curves_only": self.curves_only,
+                "parts": self.sources}
 
 
 def run_episode(controller: Controller, env, seed: int = 0, scenario=None, callback=None) -> dict:

@@ -47,7 +47,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.controllers import Controller
+from agents.controllers import TANGENT_CURVATURE, Controller  # tangent below |curvature| 1e-4 1/m
 from irw_gym.physics.params import GRAVITY_M_S2
 
 #: ``classical``'s stiffness schedule over the cant deficiency d [m/s^2]: nodes (d, k_psi / k_psi(eq. 7));
@@ -55,7 +55,6 @@ from irw_gym.physics.params import GRAVITY_M_S2
 CLASSICAL_SCHEDULE = ((-0.12, 0.0), (-0.06, 0.5), (0.02, 0.5), (0.08, 1.0))
 #: the default: eq. (7) everywhere, i.e. the radial PI alone
 SCHEDULE = ((0.0, 1.0),)
-TANGENT_CURVATURE = 1e-4  # below this |curvature| [1/m] the track counts as tangent: plain eq. 7
 KP_N_M_PER_RAD = 1e5
 KI_N_M_PER_RAD_S = 5e5
 

@@ -40,6 +40,8 @@ action_scale        multiplies the policy's action first (env action = clip(offs
 residual_base       a non-learned controller of the registry (``classical``, ``classical_stiffness``:
                     :func:`agents.registry.residual_base_names`) whose action the policy's (scaled)
                     action is added to: residual RL (:class:`agents.controllers.ResidualWrapper`)
+residual_curves_only  true: the residual acts only where a coupling is on a curve (track-database
+                    curvature >= 1e-4 1/m); on tangent track the base acts alone (default false)
 max_wall_time_s     stop learning after this wall time [s] and save (overridden by ``--max-wall-time-s``)
 validation          ``{every_steps: N, scenarios: M}``: every N environment steps (and at the start
                     and the end) the policy is run as the evaluator runs it on M validation scenarios
@@ -90,7 +92,7 @@ DEFAULT_ENV_ID = "irw_gym/CoupledBogie-v0"
 ALLOWED_KEYS = (
     "algo", "policy", "policy_kwargs", "hyperparams", "env_kwargs", "normalize", "n_envs", "vec_env", "num_threads",
     "total_timesteps", "seed", "checkpoint_freq", "torch_threads", "action_offset", "action_scale", "residual_base",
-    "max_wall_time_s", "validation",
+    "residual_curves_only", "max_wall_time_s", "validation",
 )
 VALIDATION_KEYS = ("every_steps", "scenarios")
 NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon")
@@ -315,6 +317,11 @@ def validate_config(cfg: Mapping, where: str = "config") -> None:
     rb = cfg.get("residual_base")
     if rb is not None and rb not in residual_base_names():
         raise ConfigError(f"{where}: residual_base must be null or one of {residual_base_names()}, got {rb!r}")
+    rc = cfg.get("residual_curves_only", False)
+    if not isinstance(rc, bool):
+        raise ConfigError(f"{where}: residual_curves_only must be true or false, got {rc!r}")
+    if rc and rb is None:
+        raise ConfigError(f"{where}: residual_curves_only needs a residual_base")
     val = cfg.get("validation")
     if val is not None:
         if not isinstance(val, Mapping) or set(val) - set(VALIDATION_KEYS) or "every_steps" not in val:
@@ -358,23 +365,27 @@ def _ignore_interrupts_in_worker() -> None:
 
 
 def make_env(env_id: str, env_kwargs: Mapping, action_offset: float = 0.0, action_scale: float = 1.0,
-             residual_base: str | None = None):
+             residual_base: str | None = None, residual_curves_only: bool = False):
     """Module-level env factory (picklable for SubprocVecEnv)."""
     import gymnasium as gym
 
     import irw_gym  # noqa: F401
 
     _ignore_interrupts_in_worker()
-    return wrap_env(gym.make(env_id, **dict(env_kwargs)), action_offset, action_scale, residual_base)
+    return wrap_env(gym.make(env_id, **dict(env_kwargs)), action_offset, action_scale, residual_base,
+                    residual_curves_only)
 
 
-def wrap_env(env, action_offset: float = 0.0, action_scale: float = 1.0, residual_base: str | None = None):
-    """The training wrappers of one env: the residual base controller or the action offset / scale."""
+def wrap_env(env, action_offset: float = 0.0, action_scale: float = 1.0, residual_base: str | None = None,
+             residual_curves_only: bool = False):
+    """The training wrappers of one env: the residual base controller (with
+    ``residual_curves_only``, the residual acts on curves only) or the action offset / scale."""
     if residual_base:
         from agents.controllers import ResidualWrapper
         from agents.registry import make_controller
 
-        return ResidualWrapper(env, make_controller(residual_base), float(action_offset), float(action_scale))
+        return ResidualWrapper(env, make_controller(residual_base), float(action_offset), float(action_scale),
+                               curves_only=residual_curves_only)
     if action_offset or action_scale != 1.0:
         from agents.controllers import ActionOffsetWrapper
 
@@ -385,16 +396,16 @@ def wrap_env(env, action_offset: float = 0.0, action_scale: float = 1.0, residua
 def _env_factory(cfg: Mapping):
     return functools.partial(make_env, cfg["env_id"], dict(cfg.get("env_kwargs") or {}),
                              float(cfg.get("action_offset", 0.0)), float(cfg.get("action_scale", 1.0)),
-                             cfg.get("residual_base"))
+                             cfg.get("residual_base"), bool(cfg.get("residual_curves_only", False)))
 
 
 def _wrap_sub_env(env, index: int, action_offset: float, action_scale: float, residual_base: str | None,
-                  seed: int | None, monitor_dir: str | None):
+                  seed: int | None, monitor_dir: str | None, residual_curves_only: bool = False):
     """Sub-env ``index`` of the vector env as make_vec_env builds env ``index``: the training
     wrappers, its action space seeded with seed + index, SB3's Monitor (``<monitor_dir>/<index>``)."""
     from stable_baselines3.common.monitor import Monitor
 
-    env = wrap_env(env, action_offset, action_scale, residual_base)
+    env = wrap_env(env, action_offset, action_scale, residual_base, residual_curves_only)
     if seed is not None:
         env.action_space.seed(seed + index)
     if monitor_dir is not None:
@@ -414,7 +425,8 @@ def make_vector_env(cfg: Mapping, n_envs: int, seed: int | None = None, monitor_
 
     wrapper = functools.partial(_wrap_sub_env, action_offset=float(cfg.get("action_offset", 0.0)),
                                 action_scale=float(cfg.get("action_scale", 1.0)),
-                                residual_base=cfg.get("residual_base"), seed=seed, monitor_dir=monitor_dir)
+                                residual_base=cfg.get("residual_base"), seed=seed, monitor_dir=monitor_dir,
+                                residual_curves_only=bool(cfg.get("residual_curves_only", False)))
     vec = gym.make_vec(cfg["env_id"], num_envs=n_envs, vectorization_mode="vector_entry_point",
                        autoreset_mode="SameStep", num_threads=cfg.get("num_threads"), env_wrapper=wrapper,
                        **dict(cfg.get("env_kwargs") or {}))

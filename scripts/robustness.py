@@ -1,7 +1,8 @@
 #!/usr/bin/env python
 """Robustness to the secondary longitudinal stiffness k_sx: total IRW wear against its
-deviation from the nominal vehicle, for eq. (7), passive_best, feedback and the learned
-policies, on three curves (the plant changes; every controller keeps the nominal design).
+deviation from the nominal vehicle, for eq. (7), passive_best, feedback and every shipped seed
+of the learned policies (agents/pretrained/seeds/, one colour per mode), on three curves (the
+plant changes; every controller keeps the nominal design).
 
 Writes docs/figures/robustness_ksx.png and .json (refuses to overwrite without --force):
 
@@ -25,7 +26,18 @@ CURVES = {
     "R 200 m, 60 mm, 40 km/h (paper)": dict(track="curve", radius_m=200.0, speed_kmh=40.0, cant_mm=60.0),
     "R 100 m, 80 mm, 30 km/h": dict(track="curve", radius_m=100.0, speed_kmh=30.0, cant_mm=80.0),
 }
-CONTROLLERS = "coupled_eq7,passive_best,feedback,learned_torque,learned_stiffness"
+BASELINES = "coupled_eq7,passive_best,feedback"
+SEEDS = ROOT / "agents" / "pretrained" / "seeds"
+
+
+def default_controllers() -> str:
+    """The baselines and every shipped training seed (never a pick of one)."""
+    return ",".join([BASELINES] + [str(p.relative_to(ROOT)) for p in sorted(SEEDS.glob("*.zip"))])
+
+
+def label(ctrl: str) -> str:
+    """A controller's name in the plot and the JSON: a policy file by its stem."""
+    return Path(ctrl).stem if ctrl.endswith(".zip") else ctrl
 
 
 def _run(job):
@@ -42,7 +54,7 @@ def _run(job):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--deviations", default="-30,-20,-10,0,10,20,30", help="k_sx deviations [%]")
-    ap.add_argument("--controllers", default=CONTROLLERS)
+    ap.add_argument("--controllers", default=None, help="default: the baselines and every shipped seed")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--force", action="store_true")
     args = ap.parse_args(argv)
@@ -55,22 +67,30 @@ def main(argv=None) -> int:
         print(f"robustness: error: {exc}", file=sys.stderr)
         return 2
     devs = [int(x) for x in args.deviations.split(",")]
-    ctrls = args.controllers.split(",")
+    ctrls = (args.controllers or default_controllers()).split(",")
     jobs = [(c, d, k) for c in CURVES for d in devs for k in ctrls]
-    res: dict = {c: {k: {} for k in ctrls} for c in CURVES}
+    res: dict = {c: {label(k): {} for k in ctrls} for c in CURVES}
     with ProcessPoolExecutor(args.workers) as pool:
         for i, (c, d, k, w) in enumerate(pool.map(_run, jobs), 1):
-            res[c][k][d] = w
-            print(f"[{i}/{len(jobs)}] {c} | k_sx {d:+d} % | {k}: {w:.0f} N", flush=True)
+            res[c][label(k)][d] = w
+            print(f"[{i}/{len(jobs)}] {c} | k_sx {d:+d} % | {label(k)}: {w:.0f} N", flush=True)
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, len(CURVES), figsize=(5 * len(CURVES), 4), sharey=False)
+    import re
+
+    groups = list(dict.fromkeys(re.sub(r"_s\d+$", "", label(k)) for k in ctrls))  # a mode's seeds: one colour
+    colour = {g: f"C{i}" for i, g in enumerate(groups)}
     for ax, c in zip(np.atleast_1d(axes), CURVES):
-        for k in ctrls:
-            ax.plot(devs, [res[c][k][d] for d in devs], marker="o", label=k)
+        seen = set()
+        for k in map(label, ctrls):
+            g = re.sub(r"_s\d+$", "", k)
+            ax.plot(devs, [res[c][k][d] for d in devs], marker="o", ms=3 if g != k else 5, lw=0.9 if g != k else 1.5,
+                    color=colour[g], label=None if g in seen else (f"{g} (every seed)" if g != k else g))
+            seen.add(g)
         ax.set_yscale("log")
         ax.set_title(c, fontsize=10)
         ax.set_xlabel("k_sx deviation from the nominal vehicle [%]")

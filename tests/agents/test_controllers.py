@@ -328,6 +328,44 @@ def test_residual_wrapper_zero_residual_is_the_base():
         C.ResidualWrapper(env.env, "classical")
 
 
+def test_a_curves_only_residual_leaves_the_base_alone_on_tangent_track():
+    """residual_curves_only: on tangent track the env gets the base's action whatever the policy
+    asks, on the curve base + scale x policy action; the learned policy reproduces it."""
+    base, twin = R.make_controller("feedback"), R.make_controller("feedback")  # the twin sees the same observations
+    env = C.ResidualWrapper(gym.make("irw_gym/CoupledBogie-v0", scenario="paper_curve_short", **base.env_kwargs),
+                            base, scale=0.2, curves_only=True)
+    u = env.unwrapped
+    obs, _ = env.reset(seed=0)
+    twin.bind(env)
+    seen = set()
+    for _ in range(300):  # tangent, then transition and curve
+        want, gate = twin.predict(obs)[0], C.curve_gate(u, obs)
+        sim = u.sim
+        obs, *_ = env.step(np.ones(2))
+        np.testing.assert_allclose(sim.command / sim.params.coupling.torque_limit_Nm, np.clip(want + 0.2 * gate, -1, 1),
+                                   atol=1e-6)
+        seen.update(gate.tolist())
+    assert seen == {0.0, 1.0}
+    policy = C.LearnedPolicy(_ConstantModel(u.observation_space, 1.0), config={
+        "residual_base": "feedback", "action_scale": 0.2, "residual_curves_only": True}, base=R.make_controller("feedback"))
+    obs, _ = env.reset(seed=0)
+    policy.bind(env)
+    twin.bind(env)
+    np.testing.assert_allclose(policy.predict(obs)[0], twin.predict(obs)[0], atol=1e-6)  # on the tangent: the base
+    with pytest.raises(ValueError, match="residual_curves_only"):
+        C.LearnedPolicy(_ConstantModel(u.observation_space, 1.0), config={"residual_curves_only": True})
+
+
+class _ConstantModel:
+    """An SB3-like model that always answers ``value`` (for the residual tests)."""
+
+    def __init__(self, observation_space, value: float):
+        self.observation_space, self.value = observation_space, value
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.full(np.shape(obs)[:-1] + (2,), self.value, np.float32), state
+
+
 def test_older_policy_config_is_read_as_the_same_env(tmp_path, smoke_run):
     """A policy file whose config has the deprecated passive_spring loads with the coupling it
     meant (no DeprecationWarning), acts exactly as the upgraded file, and disagreeing keys are

@@ -86,3 +86,25 @@ def test_deployable_controllers_run_without_the_simulator(name):
             u.sim = sim
         obs, _, term, trunc, _ = env.step(a)
         assert not (term or trunc)
+
+
+def test_schedule_fit_picks_the_factor_that_wins_around_each_node():
+    """scripts/fit_schedule.py: on made-up runs where soft wins at cant excess, stiff at high
+    deficiency and eq. 7 between, the fitted table says so at the nodes well inside each region."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "fit_schedule", Path(__file__).resolve().parents[2] / "scripts" / "fit_schedule.py")
+    fs = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(fs)
+    rng = np.random.default_rng(0)
+    f = np.array([0.0, 1.0, 3.0])
+    x = np.column_stack([rng.uniform(1.4, 19.4, 800), rng.uniform(-1.0, 1.0, 800)])  # V [m/s], d [m/s^2]
+    w = np.where(x[:, 1:] < -0.35, [100.0, 1000.0, 2000.0],
+                 np.where(x[:, 1:] > 0.35, [3000.0, 1000.0, 200.0], [2000.0, 100.0, 2000.0]))  # wear [N]
+    vn, dn, table = fs.fit(f, x, fs.losses(f, w), (8 / 3.6, 0.1))
+    assert np.all(table[:, dn <= -0.6] == 0.0) and np.all(table[:, dn >= 0.6] == 3.0)
+    assert np.all(table[:, np.abs(dn) <= 0.1] == 1.0)
+    r = fs.study(f, x[:200], w[:200], fs.losses(f, w[:200]), (8 / 3.6, 0.1))
+    assert r["loo"].sum() < 0.5 * w[:200, 1].sum()  # out of sample it keeps most of the gain

@@ -71,6 +71,9 @@ def test_shipped_configs_resolve(name):
     ({"default": {"algo": "ppo", "validation": {"every": 5}}}, "validation must be null or a mapping with every_steps"),
     ({"default": {"algo": "ppo", "validation": {"every_steps": 0}}}, "validation.every_steps must be an integer"),
     ({"default": {"algo": "ppo", "validation": {"every_steps": 10, "scenarios": 0}}}, "validation.scenarios"),
+    ({"default": {"algo": "ppo", "residual_curves_only": "yes", "residual_base": "feedback"}},
+     "residual_curves_only must be true or false"),
+    ({"default": {"algo": "ppo", "residual_curves_only": True}}, "residual_curves_only needs a residual_base"),
 ])
 def test_bad_config_exits_2_before_any_folder(tmp_path, capsys, patch, needle):
     cfg = tmp_path / "bad.yaml"

@@ -1,7 +1,8 @@
 # PPO, torque mode, residual RL over the sensor-only `feedback` controller (agents/feedback.py),
 # trained on the operating envelope (configs/envelope.yaml: scenario random, plant deviations,
 # per-episode sensor noise, bias and delay). Policy action 0 = feedback; the residual's
-# authority is +-3 kN m (action_scale 0.2 of the 15 kN m actuator). The shipped
+# authority is +-3 kN m (action_scale 0.2 of the 15 kN m actuator), on curves only
+# (residual_curves_only: on tangent track the eq.-(7) spring acts alone). The shipped
 # agents/pretrained/learned_torque.zip is the median of the seeds run with this file
 # (agents/pretrained/README.md).
 default:
@@ -16,6 +17,7 @@ default:
     scenarios: 6
   torch_threads: 1
   residual_base: feedback
+  residual_curves_only: true
   action_scale: 0.2
   normalize:
     norm_obs: true

@@ -9,6 +9,7 @@ validation:
   scenarios: 6
 torch_threads: 1
 residual_base: feedback
+residual_curves_only: true
 action_scale: 0.2
 normalize:
   norm_obs: true

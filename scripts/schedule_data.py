@@ -1,0 +1,97 @@
+#!/usr/bin/env python
+"""Constant couplings on curves of the training envelope: the data the stiffness schedule of
+``scheduled`` is fitted to (``scripts/fit_schedule.py``).
+
+Every curve drawn from the training sampler (``Envelope.sample``, generator seed ``--seed``:
+neither the envelope suite, whose irregularity seeds are disjoint, nor the validation set) is
+run with the passive coupling k_psi = f x k_psi(eq. 7) of the nominal vehicle for each f of
+``FACTORS``; the plant carries the draw's hidden deviations. One JSON line per curve: the
+observable scenario features (speed, radius, cant, cant deficiency) and the totals per factor.
+Resumable: curves already in ``--out`` are skipped.
+
+    python scripts/schedule_data.py --draws 100 --workers 2 --out results/schedule/data.jsonl
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+
+import numpy as np
+
+FACTORS = (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 3.0)  # k_psi / k_psi(eq. 7) of the nominal vehicle
+KEYS = ("wear_number_total_N", "flange_contact_share", "max_Y_over_Q", "score", "derailed")
+
+
+def _run(job):
+    from agents.controllers import PassiveController
+    from agents.evaluate import evaluate_one
+    from irw_gym.physics.theory import k_psi_eq7
+
+    sc, f = job
+    t = evaluate_one(sc, PassiveController(f * k_psi_eq7()), record=False)["totals"]
+    return sc.name, f, {k: t[k] for k in KEYS}
+
+
+def features(sc) -> dict:
+    """The scenario quantities a sensor-only controller can know: speed, curvature, cant."""
+    from irw_gym.physics.params import GRAVITY_M_S2
+    from irw_gym.physics.track import CANT_BASE_M
+
+    v = sc.speed_kmh / 3.6
+    cant = np.arcsin(sc.cant_mm / 1000.0 / CANT_BASE_M)  # cant angle [rad] (physics/track.py)
+    return {"speed_m_s": v, "radius_m": sc.radius_m, "cant_mm": sc.cant_mm,
+            "cant_deficiency_m_s2": float(v * v / sc.radius_m - GRAVITY_M_S2 * np.sin(cant))}
+
+
+def main(argv=None) -> int:
+    from irw_gym.envs.envelope import default_envelope
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--draws", type=int, default=100, help="draws from the training sampler (tangents skipped)")
+    ap.add_argument("--seed", type=int, default=777, help="generator seed of the draws")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", default="results/schedule/data.jsonl")
+    args = ap.parse_args(argv)
+    if args.draws < 1 or args.workers < 1:
+        ap.error("--draws and --workers must be >= 1")
+    rng = np.random.default_rng(args.seed)
+    env = default_envelope()
+    curves = [s for s in (env.sample(rng).replace(name=f"sch{args.seed}_{i:03d}") for i in range(args.draws))
+              if s.track != "tangent"]
+    done = set()
+    if os.path.exists(args.out):
+        with open(args.out) as fh:
+            done = {json.loads(line)["name"] for line in fh if line.strip()}
+    todo = [sc for sc in curves if sc.name not in done]
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    print(f"{len(curves)} curves of {args.draws} draws, {len(todo)} to run x {len(FACTORS)} factors", flush=True)
+    by_name = {sc.name: sc for sc in todo}
+    acc: dict[str, dict] = {}
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(args.workers, mp_context=mp.get_context("spawn")) as pool, open(args.out, "a") as out:
+        futs = [pool.submit(_run, (sc, f)) for sc in todo for f in FACTORS]
+        try:
+            for n, fut in enumerate(as_completed(futs), 1):
+                name, f, tot = fut.result()
+                acc.setdefault(name, {})[f] = tot
+                if len(acc[name]) == len(FACTORS):
+                    sc, runs = by_name[name], acc.pop(name)
+                    row = {"name": name, "scenario": sc.to_dict(), **features(sc),
+                           "factors": list(FACTORS), "runs": [runs[g] for g in FACTORS]}
+                    out.write(json.dumps(row, allow_nan=False) + "\n")
+                    out.flush()
+                print(f"  {n}/{len(futs)} runs, {time.perf_counter() - t0:.0f} s: {name} f={f:g} "
+                      f"wear {tot['wear_number_total_N']:.0f} N", flush=True)
+        except BaseException:  # a failed run or Ctrl-C: the runs not started are dropped, not waited for
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
