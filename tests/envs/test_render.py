@@ -79,19 +79,17 @@ def test_render_without_mode_warns_and_returns_none():
         assert env.unwrapped.render() is None
 
 
-def test_record_video():
-    """RecordVideo writes an mp4 when moviepy is installed (it is not in this venv: skipped)."""
+def test_record_video(tmp_path):
+    """RecordVideo writes an mp4 (moviepy is part of the dev extra)."""
     pytest.importorskip("moviepy")
     from gymnasium.wrappers import RecordVideo
 
-    import tempfile
-
-    with tempfile.TemporaryDirectory() as d:
-        env = RecordVideo(make(render_mode="rgb_array", max_episode_time_s=0.4), d, episode_trigger=lambda e: True)
-        env.reset(seed=0)
-        done = False
-        while not done:
-            _, _, term, trunc, _ = env.step(np.zeros(2, np.float32))
-            done = term or trunc
-        env.close()
-        assert list(Path(d).glob("*.mp4"))
+    d = tmp_path / "videos"  # a new folder: RecordVideo warns about an existing one
+    env = RecordVideo(make(render_mode="rgb_array", max_episode_time_s=0.4), str(d), episode_trigger=lambda e: True)
+    env.reset(seed=0)
+    done = False
+    while not done:
+        _, _, term, trunc, _ = env.step(np.zeros(2, np.float32))
+        done = term or trunc
+    env.close()
+    assert list(d.glob("*.mp4"))
