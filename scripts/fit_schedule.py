@@ -18,7 +18,7 @@ and of the curves lost to eq. 7 (the schedule fitted without curve i, read bilin
 i; the wear at a factor between two of the runs is interpolated linearly), for the default
 loss and for plain total wear (no penalty, no margin).
 
-    python scripts/fit_schedule.py results/schedule/data.jsonl
+    python scripts/fit_schedule.py docs/data/schedule_curves.jsonl   # the shipped runs, or a new data file
 """
 from __future__ import annotations
 
@@ -37,7 +37,12 @@ MARGIN = 0.05
 
 
 def load(path):
-    rows = [json.loads(line) for line in open(path) if line.strip()]
+    """The curves of a ``schedule_data.py`` file: rows, factors, (V [m/s], d [m/s^2]), wear [N]."""
+    try:
+        with open(path) as fh:
+            rows = [json.loads(line) for line in fh if line.strip()]
+    except (OSError, ValueError) as exc:
+        raise SystemExit(f"fit_schedule: error: {path}: {exc}") from None
     if not rows:
         raise SystemExit(f"{path}: no curves")
     f = np.array(rows[0]["factors"], dtype=float)
@@ -55,6 +60,8 @@ def losses(f, w):
 
 
 def fit(f, x, L, sigma, margin=MARGIN):
+    """The schedule table (speed nodes [m/s], deficiency nodes [m/s^2], factor per node) for the
+    losses ``L`` (curves x factors) and kernel scales ``sigma`` = (speed [m/s], d [m/s^2])."""
     vn = np.array(SPEED_KMH) / 3.6
     dn = np.array(DEFICIENCY)
     i7 = list(f).index(1.0)
