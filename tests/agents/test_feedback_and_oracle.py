@@ -14,6 +14,7 @@ from agents.feedback import FeedbackController, FeedbackLaw
 from agents.passive_best import PassiveBest, fingerprint, search_best_k
 from irw_gym.physics.scenario import Scenario
 from irw_gym.physics.theory import k_psi_eq7
+from tests.agents.conftest import load_script
 
 # the knife edge, shortened: R 200 m, 20 mm cant, 40 km/h (cant deficiency 0.49 m/s^2)
 KNIFE = Scenario(name="knife", track="curve", radius_m=200.0, speed_kmh=40.0, cant_mm=20.0, tangent_m=36.0,
@@ -91,13 +92,7 @@ def test_deployable_controllers_run_without_the_simulator(name):
 def test_schedule_fit_picks_the_factor_that_wins_around_each_node():
     """scripts/fit_schedule.py: on made-up runs where soft wins at cant excess, stiff at high
     deficiency and eq. 7 between, the fitted table says so at the nodes well inside each region."""
-    import importlib.util
-    from pathlib import Path
-
-    spec = importlib.util.spec_from_file_location(
-        "fit_schedule", Path(__file__).resolve().parents[2] / "scripts" / "fit_schedule.py")
-    fs = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(fs)
+    fs = load_script("fit_schedule")
     rng = np.random.default_rng(0)
     f = np.array([0.0, 1.0, 3.0])
     x = np.column_stack([rng.uniform(1.4, 19.4, 800), rng.uniform(-1.0, 1.0, 800)])  # V [m/s], d [m/s^2]

@@ -1,20 +1,11 @@
 """scripts/seeds_table.py (mean +- sd over seeds) and scripts/ship_seeds.py's path scrubbing,
 on hand-made inputs."""
-import importlib.util
 import json
 import zipfile
-from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
-
-
-def _script(name):
-    spec = importlib.util.spec_from_file_location(name, REPO / "scripts" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+from tests.agents.conftest import REPO, load_script
 
 
 def _r(controller, scenario, wear, track="curve"):
@@ -30,7 +21,7 @@ def test_mean_and_sd_over_seeds(tmp_path, capsys):
                 _r(f"learned_x_s{seed}", "t", 5.0, "tangent")]
     f = tmp_path / "r.json"
     f.write_text(json.dumps({"results": res}))
-    assert _script("seeds_table").main([str(f)]) == 0
+    assert load_script("seeds_table").main([str(f)]) == 0
     out = capsys.readouterr().out
     row = next(line for line in out.splitlines() if line.startswith("| learned_x |"))
     assert "| 3 | 400 ± 100 | 1.000 ± 0.250 |" in row  # sample sd (ddof 1)
@@ -41,12 +32,12 @@ def test_mean_and_sd_over_seeds(tmp_path, capsys):
 def test_needs_the_reference(tmp_path, capsys):
     f = tmp_path / "r.json"
     f.write_text(json.dumps({"results": [_r("learned_x_s0", "a", 1.0)]}))
-    assert _script("seeds_table").main([str(f)]) == 2
+    assert load_script("seeds_table").main([str(f)]) == 2
     assert "coupled_eq7" in capsys.readouterr().err
 
 
 def test_shipped_files_carry_no_machine_path(tmp_path):
-    ship = _script("ship_seeds")
+    ship = load_script("ship_seeds")
     assert ship.portable_command("irw-train --config c.yaml --seed 1 --log-folder /some/abs/dir --run-name x\n"
                                  "# cwd: /some/where\n") == \
         "irw-train --config c.yaml --seed 1 --log-folder runs/envelope --run-name x\n"
