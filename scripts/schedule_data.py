@@ -64,9 +64,17 @@ def main(argv=None) -> int:
     curves = [s for s in (env.sample(rng).replace(name=f"sch{args.seed}_{i:03d}") for i in range(args.draws))
               if s.track != "tangent"]
     done = set()
-    if os.path.exists(args.out):
-        with open(args.out) as fh:
-            done = {json.loads(line)["name"] for line in fh if line.strip()}
+    if os.path.exists(args.out):  # resume: only a file this script wrote (one curve per line)
+        try:
+            with open(args.out) as fh:
+                rows = [json.loads(line) for line in fh if line.strip()]
+            done = {r["name"] for r in rows if r["factors"] == list(FACTORS)}
+        except (ValueError, KeyError, TypeError):  # not JSON lines, or lines of something else
+            rows, done = None, set()
+        if rows is None or len(done) != len(rows):
+            print(f"schedule_data.py: error: --out {args.out} exists and is not a data file of this script with "
+                  f"factors {list(FACTORS)}; give another --out", file=sys.stderr)
+            return 2
     todo = [sc for sc in curves if sc.name not in done]
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     print(f"{len(curves)} curves of {args.draws} draws, {len(todo)} to run x {len(FACTORS)} factors", flush=True)
