@@ -91,19 +91,95 @@ def curve_gate(env, observation) -> np.ndarray:
     return (np.abs(kappa) >= TANGENT_CURVATURE).astype(np.float64)
 
 
+def flange_fade(env, observation, y0_m: float, y1_m: float) -> np.ndarray:
+    """clip((y1 - y) / (y1 - y0), 0, 1) per coupling, y [m] the larger |lateral displacement
+    sensor| of the coupling's two wheelsets (the observation's ``lateral_displacement_sensor``
+    block, unscaled): 1 while both run on the tread, 0 from y1 on (flange contact begins at
+    about 5-6.5 mm, the env's reward docs). ``env``: the unwrapped env."""
+    sl = env.observation_structure["lateral_displacement_sensor"]
+    y = np.abs(np.asarray(observation, dtype=np.float64)[..., sl] * env.obs_table.scale[sl])
+    irw = list(env.layout.irw_wheelsets)
+    pairs = [[irw.index(c.front_wheelset), irw.index(c.rear_wheelset)] for c in env.layout.couplings]
+    y_pair = np.max(y[..., np.asarray(pairs, dtype=np.int64)], axis=-1)
+    return np.clip((y1_m - y_pair) / (y1_m - y0_m), 0.0, 1.0)
+
+
+#: the allowed range [m] of ``residual_flange_fade_m``'s two bounds
+FLANGE_FADE_RANGE_M = (0.0, 0.02)
+
+
+class ResidualGate:
+    """Where a residual policy acts, per coupling: env action = base + offset + scale x gate x
+    policy action, gate in [0, 1] from the observation alone (sensor and track-database blocks).
+
+    * ``curves_only``: times :func:`curve_gate` (0 on tangent track, where the base acts alone);
+    * ``flange_fade_m = (y0, y1)`` [m]: times :func:`flange_fade`, the residual fades out as a
+      wheelset of the pair nears its flange, where the base acts alone.
+
+    The training-config keys ``residual_curves_only`` / ``residual_flange_fade_m``
+    (:meth:`from_config`); used by :class:`ResidualWrapper` in training and by
+    :class:`LearnedPolicy` at evaluation.
+    """
+
+    def __init__(self, curves_only: bool = False, flange_fade_m=None):
+        if not isinstance(curves_only, bool):
+            raise ValueError(f"residual_curves_only must be true or false, got {curves_only!r}")
+        self.curves_only = curves_only
+        self.flange_fade_m = None
+        if flange_fade_m is not None:
+            lo, hi = FLANGE_FADE_RANGE_M
+            ok = (isinstance(flange_fade_m, (list, tuple)) and len(flange_fade_m) == 2
+                  and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                          for v in flange_fade_m))
+            if not ok or not (lo < flange_fade_m[0] < flange_fade_m[1] <= hi):
+                raise ValueError(f"residual_flange_fade_m must be null or [y0, y1] in metres with "
+                                 f"{lo:g} < y0 < y1 <= {hi:g}, got {flange_fade_m!r}")
+            self.flange_fade_m = (float(flange_fade_m[0]), float(flange_fade_m[1]))
+
+    @classmethod
+    def from_config(cls, config: Mapping) -> "ResidualGate":
+        """The gate of a training config (ValueError naming the key for a bad value, or for a
+        gate without ``residual_base``)."""
+        gate = cls(config.get("residual_curves_only", False), config.get("residual_flange_fade_m"))
+        if gate.active and not config.get("residual_base"):
+            raise ValueError("residual_curves_only / residual_flange_fade_m need a residual_base")
+        return gate
+
+    @property
+    def active(self) -> bool:
+        return self.curves_only or self.flange_fade_m is not None
+
+    def __call__(self, env, observation):
+        """The gate per coupling (1.0 when inactive). ``env``: the unwrapped env."""
+        g = 1.0
+        if self.curves_only:
+            g = g * curve_gate(env, observation)
+        if self.flange_fade_m is not None:
+            g = g * flange_fade(env, observation, *self.flange_fade_m)
+        return g
+
+    def describe(self) -> dict[str, Any]:
+        return {"residual_curves_only": self.curves_only,
+                "residual_flange_fade_m": None if self.flange_fade_m is None else list(self.flange_fade_m)}
+
+
 class ResidualWrapper(gym.Wrapper):
     """env action = clip(base controller's action + offset + scale x gate x agent action, -1, 1).
 
     Residual RL on top of a non-learned controller (a :class:`Controller`, e.g. the registry's
-    ``classical``): the base is bound to the env after every reset (its ``bind`` hook) and
-    acts on the latest observation. ``gate`` is 1, or with ``curves_only`` the
-    :func:`curve_gate` of the observation: 1 for a coupling on a curve, 0 on tangent track,
-    where the base acts alone. Used by ``irw-train`` for the config keys ``residual_base`` /
-    ``residual_curves_only`` and reproduced by :class:`LearnedPolicy` at evaluation.
+    ``feedback``): the base is bound to the env after every reset (its ``bind`` hook) and
+    acts on the latest observation; ``gate`` (a :class:`ResidualGate`, default: 1 everywhere)
+    says where the residual acts. ``penalty`` w >= 0 subtracts w x mean((gate x agent action)^2)
+    from the reward (``info["residual_penalty"]``: the subtracted amount), so that a residual is
+    used only where it earns more than it costs (the actuator-effort term prices the whole
+    torque, and a residual of 0.2 x 15 kN m costs it only 0.002 per step). Used by
+    ``irw-train`` for the config keys ``residual_base``, ``residual_curves_only``,
+    ``residual_flange_fade_m``, ``residual_penalty``; the gate is reproduced by
+    :class:`LearnedPolicy` at evaluation.
     """
 
     def __init__(self, env: gym.Env, base: "Controller", offset: float = 0.0, scale: float = 1.0,
-                 curves_only: bool = False):
+                 gate: ResidualGate | None = None, penalty: float = 0.0):
         super().__init__(env)
         if not isinstance(base, Controller):
             raise TypeError(f"base must be a Controller (agents.registry.make_controller(name)), got {base!r}")
@@ -111,7 +187,8 @@ class ResidualWrapper(gym.Wrapper):
         self.base_name = base.name
         self.offset = float(offset)
         self.scale = float(scale)
-        self.curves_only = bool(curves_only)
+        self.gate = gate or ResidualGate()
+        self.penalty = float(penalty)
         self._obs = None
 
     def reset(self, **kwargs):
@@ -121,9 +198,12 @@ class ResidualWrapper(gym.Wrapper):
         return obs, info
 
     def step(self, action):
-        scale = self.scale * curve_gate(self.env.unwrapped, self._obs) if self.curves_only else self.scale
-        a = residual_action(action, self.base.predict(self._obs)[0], self.offset, scale)
+        gate = self.gate(self.env.unwrapped, self._obs)
+        a = residual_action(action, self.base.predict(self._obs)[0], self.offset, self.scale * gate)
         obs, r, term, trunc, info = self.env.step(a)
+        if self.penalty:
+            cost = self.penalty * float(np.mean((gate * np.clip(np.asarray(action, dtype=np.float64), -1, 1)) ** 2))
+            r, info = r - cost, {**info, "residual_penalty": cost}
         self._obs = obs
         return obs, r, term, trunc, info
 
@@ -496,10 +576,10 @@ class LearnedPolicy(Controller):
         self.config = dict(config or {})
         self.action_offset = float(self.config.get("action_offset", 0.0) or 0.0)
         self.action_scale = float(self.config.get("action_scale", 1.0) or 1.0)
-        self.curves_only = self.config.get("residual_curves_only", False)
-        if not isinstance(self.curves_only, bool) or (self.curves_only and not self.config.get("residual_base")):
-            raise ValueError(f"{name}: residual_curves_only must be true or false and true only with a "
-                             f"residual_base, got {self.curves_only!r}")
+        try:
+            self.gate = ResidualGate.from_config(self.config)
+        except ValueError as exc:
+            raise ValueError(f"{name}: {exc}") from None
         if self.config.get("residual_base") and base is None:
             raise ValueError(f"{name}: the policy is a residual on {self.config['residual_base']!r}: give its base "
                              "controller (agents.registry.load_policy does)")
@@ -547,13 +627,13 @@ class LearnedPolicy(Controller):
         act, state = self.model.predict(self.normalize(obs), state=state, episode_start=episode_start,
                                         deterministic=deterministic)
         base = self.base.predict(obs)[0] if self.base is not None else None  # residual policy
-        scale = self.action_scale * curve_gate(self.env, obs) if self.curves_only else self.action_scale
+        scale = self.action_scale * self.gate(self.env, obs) if self.gate.active else self.action_scale
         return residual_action(act, base, self.action_offset, scale).astype(np.float32), state
 
     def describe(self):
         return {**super().describe(), "path": self.path, "algo": self.config.get("algo"),
                 "env_kwargs": self.env_kwargs, "action_offset": self.action_offset, "action_scale": self.action_scale,
-                "residual_base": self.config.get("residual_base"), "residual_curves_only": self.curves_only,
+                "residual_base": self.config.get("residual_base"), **self.gate.describe(),
                 "parts": self.sources}
 
 

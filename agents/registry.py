@@ -208,8 +208,8 @@ register_controller("feedback_stiffness", lambda: _feedback().FeedbackController
 register_controller("passive_best", lambda: _passive_best().PassiveBest(),
                     "the best constant k_psi of each scenario, searched with hindsight on its plant "
                     "(a reference for every passive design, not deployable)", kind="oracle")
-for _name, _what in (("learned_torque", "shipped PPO residual on `feedback` (+-3 kN m, on curves only), torque mode, "
-                                        "trained on the envelope: the median of 3 seeds (agents/pretrained/README.md)"),
+for _name, _what in (("learned_torque", "shipped PPO residual on `feedback` (+-3 kN m, on curves, off near the flange), torque "
+                                        "mode, trained on the envelope: the median of 3 seeds (agents/pretrained/README.md)"),
                      ("learned_stiffness", "shipped PPO residual on `feedback_stiffness` (+-0.3 x eq. 7), stiffness "
                                            "mode, trained on the envelope: the median of 3 seeds")):
     _factory, _kwargs = _learned(_name)

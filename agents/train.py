@@ -42,6 +42,12 @@ residual_base       a non-learned controller of the registry (``classical``, ``c
                     action is added to: residual RL (:class:`agents.controllers.ResidualWrapper`)
 residual_curves_only  true: the residual acts only where a coupling is on a curve (track-database
                     curvature >= 1e-4 1/m); on tangent track the base acts alone (default false)
+residual_flange_fade_m  ``[y0, y1]`` [m]: the residual fades out linearly as the larger |lateral
+                    displacement sensor| of a coupling's two wheelsets goes from y0 to y1
+                    (0 < y0 < y1 <= 0.02); from y1 on (toward the flange) the base acts alone
+                    (default null: no fade). Both gates: :class:`agents.controllers.ResidualGate`
+residual_penalty    w >= 0: the reward of a training step minus w x mean((gate x policy action)^2),
+                    the price of using the residual (default 0; training only)
 max_wall_time_s     stop learning after this wall time [s] and save (overridden by ``--max-wall-time-s``)
 validation          ``{every_steps: N, scenarios: M}``: every N environment steps (and at the start
                     and the end) the policy is run as the evaluator runs it on M validation scenarios
@@ -92,7 +98,7 @@ DEFAULT_ENV_ID = "irw_gym/CoupledBogie-v0"
 ALLOWED_KEYS = (
     "algo", "policy", "policy_kwargs", "hyperparams", "env_kwargs", "normalize", "n_envs", "vec_env", "num_threads",
     "total_timesteps", "seed", "checkpoint_freq", "torch_threads", "action_offset", "action_scale", "residual_base",
-    "residual_curves_only", "max_wall_time_s", "validation",
+    "residual_curves_only", "residual_flange_fade_m", "residual_penalty", "max_wall_time_s", "validation",
 )
 VALIDATION_KEYS = ("every_steps", "scenarios")
 NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon")
@@ -317,11 +323,17 @@ def validate_config(cfg: Mapping, where: str = "config") -> None:
     rb = cfg.get("residual_base")
     if rb is not None and rb not in residual_base_names():
         raise ConfigError(f"{where}: residual_base must be null or one of {residual_base_names()}, got {rb!r}")
-    rc = cfg.get("residual_curves_only", False)
-    if not isinstance(rc, bool):
-        raise ConfigError(f"{where}: residual_curves_only must be true or false, got {rc!r}")
-    if rc and rb is None:
-        raise ConfigError(f"{where}: residual_curves_only needs a residual_base")
+    from agents.controllers import ResidualGate
+
+    try:
+        ResidualGate.from_config(cfg)
+    except ValueError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+    pen = cfg.get("residual_penalty", 0.0)
+    if isinstance(pen, bool) or not isinstance(pen, (int, float)) or not (0.0 <= pen <= 100.0):
+        raise ConfigError(f"{where}: residual_penalty must be a number in [0, 100], got {pen!r}")
+    if pen and rb is None:
+        raise ConfigError(f"{where}: residual_penalty needs a residual_base")
     val = cfg.get("validation")
     if val is not None:
         if not isinstance(val, Mapping) or set(val) - set(VALIDATION_KEYS) or "every_steps" not in val:
@@ -364,28 +376,35 @@ def _ignore_interrupts_in_worker() -> None:
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
 
 
+def residual_options(cfg: Mapping) -> dict[str, Any]:
+    """The residual keys of a (validated) config as :func:`wrap_env`'s ``residual`` argument."""
+    return {"curves_only": bool(cfg.get("residual_curves_only", False)),
+            "flange_fade_m": cfg.get("residual_flange_fade_m"), "penalty": float(cfg.get("residual_penalty", 0.0))}
+
+
 def make_env(env_id: str, env_kwargs: Mapping, action_offset: float = 0.0, action_scale: float = 1.0,
-             residual_base: str | None = None, residual_curves_only: bool = False):
+             residual_base: str | None = None, residual: Mapping | None = None):
     """Module-level env factory (picklable for SubprocVecEnv)."""
     import gymnasium as gym
 
     import irw_gym  # noqa: F401
 
     _ignore_interrupts_in_worker()
-    return wrap_env(gym.make(env_id, **dict(env_kwargs)), action_offset, action_scale, residual_base,
-                    residual_curves_only)
+    return wrap_env(gym.make(env_id, **dict(env_kwargs)), action_offset, action_scale, residual_base, residual)
 
 
 def wrap_env(env, action_offset: float = 0.0, action_scale: float = 1.0, residual_base: str | None = None,
-             residual_curves_only: bool = False):
-    """The training wrappers of one env: the residual base controller (with
-    ``residual_curves_only``, the residual acts on curves only) or the action offset / scale."""
+             residual: Mapping | None = None):
+    """The training wrappers of one env: the residual base controller (``residual``: the gate
+    and penalty of :func:`residual_options`) or the action offset / scale."""
     if residual_base:
-        from agents.controllers import ResidualWrapper
+        from agents.controllers import ResidualGate, ResidualWrapper
         from agents.registry import make_controller
 
+        r = dict(residual or {})
+        gate = ResidualGate(r.get("curves_only", False), r.get("flange_fade_m"))
         return ResidualWrapper(env, make_controller(residual_base), float(action_offset), float(action_scale),
-                               curves_only=residual_curves_only)
+                               gate=gate, penalty=float(r.get("penalty", 0.0)))
     if action_offset or action_scale != 1.0:
         from agents.controllers import ActionOffsetWrapper
 
@@ -396,16 +415,16 @@ def wrap_env(env, action_offset: float = 0.0, action_scale: float = 1.0, residua
 def _env_factory(cfg: Mapping):
     return functools.partial(make_env, cfg["env_id"], dict(cfg.get("env_kwargs") or {}),
                              float(cfg.get("action_offset", 0.0)), float(cfg.get("action_scale", 1.0)),
-                             cfg.get("residual_base"), bool(cfg.get("residual_curves_only", False)))
+                             cfg.get("residual_base"), residual_options(cfg))
 
 
 def _wrap_sub_env(env, index: int, action_offset: float, action_scale: float, residual_base: str | None,
-                  seed: int | None, monitor_dir: str | None, residual_curves_only: bool = False):
+                  seed: int | None, monitor_dir: str | None, residual: Mapping | None = None):
     """Sub-env ``index`` of the vector env as make_vec_env builds env ``index``: the training
     wrappers, its action space seeded with seed + index, SB3's Monitor (``<monitor_dir>/<index>``)."""
     from stable_baselines3.common.monitor import Monitor
 
-    env = wrap_env(env, action_offset, action_scale, residual_base, residual_curves_only)
+    env = wrap_env(env, action_offset, action_scale, residual_base, residual)
     if seed is not None:
         env.action_space.seed(seed + index)
     if monitor_dir is not None:
@@ -426,7 +445,7 @@ def make_vector_env(cfg: Mapping, n_envs: int, seed: int | None = None, monitor_
     wrapper = functools.partial(_wrap_sub_env, action_offset=float(cfg.get("action_offset", 0.0)),
                                 action_scale=float(cfg.get("action_scale", 1.0)),
                                 residual_base=cfg.get("residual_base"), seed=seed, monitor_dir=monitor_dir,
-                                residual_curves_only=bool(cfg.get("residual_curves_only", False)))
+                                residual=residual_options(cfg))
     vec = gym.make_vec(cfg["env_id"], num_envs=n_envs, vectorization_mode="vector_entry_point",
                        autoreset_mode="SameStep", num_threads=cfg.get("num_threads"), env_wrapper=wrapper,
                        **dict(cfg.get("env_kwargs") or {}))

@@ -333,7 +333,7 @@ def test_a_curves_only_residual_leaves_the_base_alone_on_tangent_track():
     asks, on the curve base + scale x policy action; the learned policy reproduces it."""
     base, twin = R.make_controller("feedback"), R.make_controller("feedback")  # the twin sees the same observations
     env = C.ResidualWrapper(gym.make("irw_gym/CoupledBogie-v0", scenario="paper_curve_short", **base.env_kwargs),
-                            base, scale=0.2, curves_only=True)
+                            base, scale=0.2, gate=C.ResidualGate(curves_only=True))
     u = env.unwrapped
     obs, _ = env.reset(seed=0)
     twin.bind(env)
@@ -354,6 +354,59 @@ def test_a_curves_only_residual_leaves_the_base_alone_on_tangent_track():
     np.testing.assert_allclose(policy.predict(obs)[0], twin.predict(obs)[0], atol=1e-6)  # on the tangent: the base
     with pytest.raises(ValueError, match="residual_curves_only"):
         C.LearnedPolicy(_ConstantModel(u.observation_space, 1.0), config={"residual_curves_only": True})
+
+
+def test_the_flange_fade_hands_a_pair_near_its_flange_to_the_base():
+    """residual_flange_fade_m: the residual's gate is clip((y1 - y) / (y1 - y0), 0, 1), y the
+    larger |lateral displacement| of the pair's two wheelsets (checked against the simulator's
+    own displacements, sensor noise off): on paper_tangent the offset wheelsets start beyond
+    y1 (the base alone) and the residual comes back as they restore."""
+    y0, y1 = 0.0025, 0.0045
+    base, twin = R.make_controller("feedback"), R.make_controller("feedback")
+    env = C.ResidualWrapper(gym.make("irw_gym/CoupledBogie-v0", scenario="paper_tangent", sensor_noise_std=0.0,
+                                     **base.env_kwargs), base, scale=0.2, gate=C.ResidualGate(flange_fade_m=[y0, y1]))
+    u = env.unwrapped
+    obs, _ = env.reset(seed=0)
+    twin.bind(env)
+    pairs = [[c.front_wheelset, c.rear_wheelset] for c in u.layout.couplings]
+    gates = []
+    for k in range(400):
+        y = np.abs(u.sim.lateral_displacements())
+        gate = np.clip((y1 - np.array([y[p].max() for p in pairs])) / (y1 - y0), 0.0, 1.0)
+        np.testing.assert_allclose(C.flange_fade(u, obs, y0, y1), gate, atol=1e-4)
+        want, a = twin.predict(obs)[0], np.full(2, (-1.0) ** k)  # a residual of zero mean: the pairs restore
+        obs, *_ = env.step(a)
+        np.testing.assert_allclose(u.sim.command / u.sim.params.coupling.torque_limit_Nm,
+                                   np.clip(want + 0.2 * gate * a, -1, 1), atol=2e-5)
+        gates.append(gate)
+    gates = np.array(gates)
+    assert gates[0].min() == 0.0 and gates[-1].min() == 1.0 and ((gates > 0) & (gates < 1)).any()
+    for bad in ([0.005, 0.003], [0.0, 0.004], [0.002, 0.05], "3 mm", [0.002]):
+        with pytest.raises(ValueError, match="residual_flange_fade_m"):
+            C.ResidualGate(flange_fade_m=bad)
+
+
+def test_the_residual_penalty_prices_the_policy_action():
+    """reward with residual_penalty w = the reward without it - w x mean((gate x action)^2),
+    the same trajectory otherwise."""
+    def make(penalty):
+        base = R.make_controller("feedback")
+        return C.ResidualWrapper(gym.make("irw_gym/CoupledBogie-v0", scenario="paper_curve_short", **base.env_kwargs),
+                                 base, scale=0.2, gate=C.ResidualGate(curves_only=True), penalty=penalty)
+    plain, priced = make(0.0), make(0.05)
+    obs_a, _ = plain.reset(seed=3)
+    obs_b, _ = priced.reset(seed=3)
+    rng = np.random.default_rng(0)
+    charged = 0
+    for _ in range(200):
+        a = rng.uniform(-1, 1, 2)
+        gate = C.curve_gate(priced.unwrapped, obs_b)
+        obs_a, r_a, *_ = plain.step(a)
+        obs_b, r_b, _, _, info = priced.step(a)
+        np.testing.assert_array_equal(obs_a, obs_b)
+        np.testing.assert_allclose(r_a - r_b, 0.05 * np.mean((gate * a) ** 2), rtol=1e-9, atol=1e-12)
+        charged += bool(info["residual_penalty"] > 0)
+    assert 0 < charged < 200  # nothing on the tangent (gate 0), the price on the curve
 
 
 class _ConstantModel:

@@ -73,7 +73,13 @@ def test_shipped_configs_resolve(name):
     ({"default": {"algo": "ppo", "validation": {"every_steps": 10, "scenarios": 0}}}, "validation.scenarios"),
     ({"default": {"algo": "ppo", "residual_curves_only": "yes", "residual_base": "feedback"}},
      "residual_curves_only must be true or false"),
-    ({"default": {"algo": "ppo", "residual_curves_only": True}}, "residual_curves_only needs a residual_base"),
+    ({"default": {"algo": "ppo", "residual_curves_only": True}}, "residual_curves_only / residual_flange_fade_m need"),
+    ({"default": {"algo": "ppo", "residual_flange_fade_m": [0.005, 0.003], "residual_base": "feedback"}},
+     "residual_flange_fade_m must be null or [y0, y1]"),
+    ({"default": {"algo": "ppo", "residual_flange_fade_m": [0.002, 0.004]}}, "residual_flange_fade_m need a residual_base"),
+    ({"default": {"algo": "ppo", "residual_penalty": -0.1, "residual_base": "feedback"}},
+     "residual_penalty must be a number in [0, 100]"),
+    ({"default": {"algo": "ppo", "residual_penalty": 0.05}}, "residual_penalty needs a residual_base"),
 ])
 def test_bad_config_exits_2_before_any_folder(tmp_path, capsys, patch, needle):
     cfg = tmp_path / "bad.yaml"

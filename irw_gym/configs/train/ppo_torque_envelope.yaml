@@ -2,7 +2,11 @@
 # trained on the operating envelope (configs/envelope.yaml: scenario random, plant deviations,
 # per-episode sensor noise, bias and delay). Policy action 0 = feedback; the residual's
 # authority is +-3 kN m (action_scale 0.2 of the 15 kN m actuator), on curves only
-# (residual_curves_only: on tangent track the eq.-(7) spring acts alone). The shipped
+# (residual_curves_only: on tangent track the eq.-(7) spring acts alone), fading out as a
+# wheelset of the pair nears its flange (residual_flange_fade_m: from 2.5 mm to 4.5 mm of
+# measured lateral displacement; flange contact begins at 5-6.5 mm, where the base acts
+# alone), and priced in the reward (residual_penalty 0.05 x mean(gated action^2): a residual
+# is used only where it earns more than that). The shipped
 # agents/pretrained/learned_torque.zip is the median of the seeds run with this file
 # (agents/pretrained/README.md).
 default:
@@ -18,6 +22,8 @@ default:
   torch_threads: 1
   residual_base: feedback
   residual_curves_only: true
+  residual_flange_fade_m: [0.0025, 0.0045]
+  residual_penalty: 0.05
   action_scale: 0.2
   normalize:
     norm_obs: true
