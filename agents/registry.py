@@ -210,8 +210,9 @@ register_controller("passive_best", lambda: _passive_best().PassiveBest(),
                     "(a reference for every passive design, not deployable)", kind="oracle")
 for _name, _what in (("learned_torque", "shipped PPO residual on `feedback` (+-3 kN m, on curves, off near the flange), torque "
                                         "mode, trained on the envelope: the median of 3 seeds (agents/pretrained/README.md)"),
-                     ("learned_stiffness", "shipped PPO residual on `feedback_stiffness` (+-0.3 x eq. 7), stiffness "
-                                           "mode, trained on the envelope: the median of 3 seeds")):
+                     ("learned_stiffness", "shipped PPO residual on `feedback_stiffness` (+-0.3 x eq. 7, on curves, off "
+                                           "near the flange), stiffness mode, trained on the envelope: the median "
+                                           "of 3 seeds")):
     _factory, _kwargs = _learned(_name)
     register_controller(_name, _factory, _what, _kwargs, kind="learned")
 _BUILTIN = dict(_REGISTRY)

@@ -1,7 +1,10 @@
 # PPO, stiffness mode, residual RL over `feedback_stiffness` (agents/feedback.py, no passive spring),
 # trained on the operating envelope (configs/envelope.yaml: scenario random, plant deviations,
 # per-episode sensor noise, bias and delay). Policy action 0 = feedback_stiffness; the residual's
-# authority is +-0.3 x k_psi(eq. 7) (action_scale 0.2 of the 0 .. 3 x eq. 7 range). The shipped
+# authority is +-0.3 x k_psi(eq. 7) (action_scale 0.2 of the 0 .. 3 x eq. 7 range), gated and
+# priced as the torque residual of ppo_torque_envelope.yaml: on curves only, fading out from
+# 2.5 mm to 4.5 mm of measured lateral displacement toward the flange, residual_penalty 0.05.
+# The shipped
 # agents/pretrained/learned_stiffness.zip is the median of the seeds run with this file
 # (agents/pretrained/README.md).
 default:
@@ -16,6 +19,9 @@ default:
     scenarios: 6
   torch_threads: 1
   residual_base: feedback_stiffness
+  residual_curves_only: true
+  residual_flange_fade_m: [0.0025, 0.0045]
+  residual_penalty: 0.05
   action_scale: 0.2
   normalize:
     norm_obs: true

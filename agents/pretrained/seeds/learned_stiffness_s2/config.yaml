@@ -9,6 +9,11 @@ validation:
   scenarios: 6
 torch_threads: 1
 residual_base: feedback_stiffness
+residual_curves_only: true
+residual_flange_fade_m:
+- 0.0025
+- 0.0045
+residual_penalty: 0.05
 action_scale: 0.2
 normalize:
   norm_obs: true
