@@ -98,9 +98,7 @@ def flange_fade(env, observation, y0_m: float, y1_m: float) -> np.ndarray:
     about 5-6.5 mm, the env's reward docs). ``env``: the unwrapped env."""
     sl = env.observation_structure["lateral_displacement_sensor"]
     y = np.abs(np.asarray(observation, dtype=np.float64)[..., sl] * env.obs_table.scale[sl])
-    irw = list(env.layout.irw_wheelsets)
-    pairs = [[irw.index(c.front_wheelset), irw.index(c.rear_wheelset)] for c in env.layout.couplings]
-    y_pair = np.max(y[..., np.asarray(pairs, dtype=np.int64)], axis=-1)
+    y_pair = np.max(y[..., np.asarray(env.layout.coupling_irw_pairs, dtype=np.int64)], axis=-1)
     return np.clip((y1_m - y_pair) / (y1_m - y0_m), 0.0, 1.0)
 
 
@@ -470,9 +468,8 @@ class ClassicalController(Controller):
         scale = u.obs_table.scale
         self._blocks = {b: (u.observation_structure[b], scale[u.observation_structure[b]]) for b in CLASSICAL_BLOCKS}
         L = u.layout
-        irw = list(L.irw_wheelsets)  # the order of lateral_displacement_sensor
-        self._front = np.array([irw.index(c.front_wheelset) for c in L.couplings], dtype=np.int64)
-        self._rear = np.array([irw.index(c.rear_wheelset) for c in L.couplings], dtype=np.int64)
+        pairs = np.array(L.coupling_irw_pairs, dtype=np.int64)  # in the order of lateral_displacement_sensor
+        self._front, self._rear = pairs[:, 0], pairs[:, 1]
         self._b = np.array([c.b_m for c in L.couplings])  # half the bogie spacing of each pair [m]
         self._k7 = np.array([c.k_psi_eq7_N_m_per_rad for c in L.couplings])  # eq. (7) [N m/rad]
         self._k_spring = float(u.k_passive)  # the spring the env built [N m/rad]
@@ -627,7 +624,7 @@ class LearnedPolicy(Controller):
         act, state = self.model.predict(self.normalize(obs), state=state, episode_start=episode_start,
                                         deterministic=deterministic)
         base = self.base.predict(obs)[0] if self.base is not None else None  # residual policy
-        scale = self.action_scale * self.gate(self.env, obs) if self.gate.active else self.action_scale
+        scale = self.action_scale * self.gate(self.env, obs)  # the gate is 1.0 when inactive
         return residual_action(act, base, self.action_offset, scale).astype(np.float32), state
 
     def describe(self):

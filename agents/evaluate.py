@@ -414,8 +414,8 @@ def evaluate_one(scenario, controller, seed: int = 0, record: bool = True, env_o
                            "lateral": h["lateral"][:, irw].tolist(),
                            "actuator_torque": h["actuator_torque"].tolist(),
                            "names": [sim.wheelset_names[k] for k in irw],
-                           "couplings": [{"label": roman_label(i), "front": irw.index(c.front_wheelset),
-                                          "rear": irw.index(c.rear_wheelset)} for i, c in enumerate(L.couplings)]}
+                           "couplings": [{"label": roman_label(i), "front": f, "rear": r}
+                                         for i, (f, r) in enumerate(L.coupling_irw_pairs)]}
     env.close()
     return out
 

@@ -149,8 +149,7 @@ class FeedbackController(Controller):
         st, scale = u.observation_structure, u.obs_table.scale
         self._read = {k: (st[k], scale[st[k]]) for k in ("coupling_relative_yaw", "curvature", "cant", "speed",
                                                            "lateral_displacement_sensor")}
-        irw = list(u.layout.irw_wheelsets)
-        self._pairs = np.array([[irw.index(c.front_wheelset), irw.index(c.rear_wheelset)] for c in couplings])
+        self._pairs = np.array(u.layout.coupling_irw_pairs, dtype=np.int64)
         self._action_type = u.action_type
 
     def _value(self, obs: np.ndarray, key: str) -> np.ndarray:

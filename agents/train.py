@@ -377,9 +377,11 @@ def _ignore_interrupts_in_worker() -> None:
 
 
 def residual_options(cfg: Mapping) -> dict[str, Any]:
-    """The residual keys of a (validated) config as :func:`wrap_env`'s ``residual`` argument."""
-    return {"curves_only": bool(cfg.get("residual_curves_only", False)),
-            "flange_fade_m": cfg.get("residual_flange_fade_m"), "penalty": float(cfg.get("residual_penalty", 0.0))}
+    """The residual keys of a (validated) config as :func:`wrap_env`'s ``residual`` argument:
+    the keyword arguments ``gate`` and ``penalty`` of :class:`agents.controllers.ResidualWrapper`."""
+    from agents.controllers import ResidualGate
+
+    return {"gate": ResidualGate.from_config(cfg), "penalty": float(cfg.get("residual_penalty", 0.0))}
 
 
 def make_env(env_id: str, env_kwargs: Mapping, action_offset: float = 0.0, action_scale: float = 1.0,
@@ -398,13 +400,11 @@ def wrap_env(env, action_offset: float = 0.0, action_scale: float = 1.0, residua
     """The training wrappers of one env: the residual base controller (``residual``: the gate
     and penalty of :func:`residual_options`) or the action offset / scale."""
     if residual_base:
-        from agents.controllers import ResidualGate, ResidualWrapper
+        from agents.controllers import ResidualWrapper
         from agents.registry import make_controller
 
-        r = dict(residual or {})
-        gate = ResidualGate(r.get("curves_only", False), r.get("flange_fade_m"))
         return ResidualWrapper(env, make_controller(residual_base), float(action_offset), float(action_scale),
-                               gate=gate, penalty=float(r.get("penalty", 0.0)))
+                               **dict(residual or {}))
     if action_offset or action_scale != 1.0:
         from agents.controllers import ActionOffsetWrapper
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -38,6 +39,11 @@ def default_controllers() -> str:
 def label(ctrl: str) -> str:
     """A controller's name in the plot and the JSON: a policy file by its stem."""
     return Path(ctrl).stem if ctrl.endswith(".zip") else ctrl
+
+
+def mode(name: str) -> str:
+    """The mode a seed's label belongs to (``learned_torque_s2`` -> ``learned_torque``): one colour."""
+    return re.sub(r"_s\d+$", "", name)
 
 
 def _run(job):
@@ -80,14 +86,12 @@ def main(argv=None) -> int:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, len(CURVES), figsize=(5 * len(CURVES), 4), sharey=False)
-    import re
-
-    groups = list(dict.fromkeys(re.sub(r"_s\d+$", "", label(k)) for k in ctrls))  # a mode's seeds: one colour
+    groups = list(dict.fromkeys(mode(label(k)) for k in ctrls))  # a mode's seeds: one colour
     colour = {g: f"C{i}" for i, g in enumerate(groups)}
     for ax, c in zip(np.atleast_1d(axes), CURVES):
         seen = set()
         for k in map(label, ctrls):
-            g = re.sub(r"_s\d+$", "", k)
+            g = mode(k)
             ax.plot(devs, [res[c][k][d] for d in devs], marker="o", ms=3 if g != k else 5, lw=0.9 if g != k else 1.5,
                     color=colour[g], label=None if g in seen else (f"{g} (every seed)" if g != k else g))
             seen.add(g)

@@ -164,6 +164,13 @@ class TrainLayout:
         return tuple(k for k, w in enumerate(self.wheelsets) if w.irw)
 
     @property
+    def coupling_irw_pairs(self) -> tuple[tuple[int, int], ...]:
+        """Per coupling (front to back), the positions of its front and rear wheelset among
+        :attr:`irw_wheelsets`: the order of the IRW observation blocks and metrics."""
+        irw = self.irw_wheelsets
+        return tuple((irw.index(c.front_wheelset), irw.index(c.rear_wheelset)) for c in self.couplings)
+
+    @property
     def n_wheelsets(self) -> int:
         return len(self.wheelsets)
 
