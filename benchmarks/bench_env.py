@@ -5,7 +5,8 @@ medians of ``--repeats`` runs whose configurations alternate within each repeat 
 is shared and noisy: compare figures of the same run; the load average is printed):
 
 1. the physics (``bench_physics.measure``): simulator step vs bare ``mj_step`` of the same
-   model, ``ratio simulator / bare mj_step``, real-time factors;
+   model (MuJoCo computing every transmission itself), ``ratio simulator / bare mj_step``,
+   MuJoCo's part inside the simulator, real-time factors;
 2. the env vs the simulator per agent step: the bare simulator (``set_command`` +
    ``step(40)``) and ``gym.make(...).step`` (observation, noise, reward terms, termination,
    info, the wrappers of ``gym.make``), their ratio, and the time of each part of the env's
@@ -69,8 +70,9 @@ def physics(repeats: int) -> dict:
     from irw_gym.physics.simulator import Simulator
 
     sim = Simulator.from_scenario(PAPER_CURVE, coupling="coupled")
+    ref = Simulator.from_scenario(PAPER_CURVE, coupling="coupled", compiled_transmission=False)
     sim.step(200)
-    r = measure(sim, 2000, repeats)
+    r = measure(sim, ref, 2000, repeats)
     return {"dt": sim.dt, **r}
 
 
@@ -232,8 +234,11 @@ def main(argv=None) -> None:
     print(f"\n1. physics, full train on the paper's curve, dt = {dt * 1e3:.2f} ms, one core "
           f"(medians of {args.repeats} runs of 2000 steps)")
     print(f"simulator step      : {ph['sim'] * 1e6:8.1f} us  -> real-time factor {dt / ph['sim']:6.1f}x")
-    print(f"bare mj_step        : {ph['bare'] * 1e6:8.1f} us  -> real-time factor {dt / ph['bare']:6.1f}x")
+    print(f"bare mj_step        : {ph['bare'] * 1e6:8.1f} us  -> real-time factor {dt / ph['bare']:6.1f}x "
+          "(MuJoCo alone: every transmission its own)")
     print(f"ratio simulator / bare mj_step: {ph['sim'] / ph['bare']:5.2f}")
+    print(f"MuJoCo's part in the simulator (actuators as joint transmissions): {ph['mujoco'] * 1e6:6.1f} us; "
+          f"ratio simulator / that: {ph['sim'] / ph['mujoco']:5.2f}")
 
     # 2.-4. env, vector env, Humanoid: interleaved within each repeat
     ns = [int(x) for x in args.vector_envs.split(",")]

@@ -4,12 +4,16 @@ Prints, for the full train on the paper's R = 200 m / 40 km/h case on one core, 
 one run (the machine is shared and noisy: compare numbers of the same run):
 * simulator step [us] (Simulator.step: the compiled period of mj_step1 + force kernel +
   mj_step2) and its real-time factor (simulated seconds per wall second);
-* bare mj_step of the same model from the same state [us] (no force kernel, creep dampers
-  off, no applied forces: the train falls freely) and the ratio simulator / bare mj_step;
+* bare mj_step of the same model from the same state [us]: MuJoCo alone, computing every
+  transmission itself (the creep dampers as the site actuators they are; no force kernel,
+  creep dampers off, no applied forces: the train falls freely), and the ratio simulator /
+  bare mj_step;
 * the parts: mj_step1 + mj_step2 in the simulator's state (creep dampers active, the
-  kernel's last forces held: what MuJoCo costs inside the simulator), the force kernel alone
-  and its split (springs / wheel-rail contact / speed controller + generalized forces),
-  each in a compiled loop without Python in between;
+  kernel's last forces held: what MuJoCo costs inside the simulator, where it gets the
+  actuators as cheap joint transmissions whose site transmissions the compiled code writes,
+  irw_gym.physics.contact.site_transmissions), the compiled site transmissions,
+  the force kernel alone and its split (springs / wheel-rail contact / speed controller +
+  generalized forces), each in a compiled loop without Python in between;
 * the real-time factor at the default time step and at the one chosen by the time-step
   study (docs/timestep_study.md), when they differ.
 
@@ -59,6 +63,14 @@ def _kernel_loop(n, part, xpos, xmat, xipos, cvel, subtree_com, rootid, act_vel,
             K.generalized_forces(frc, xipos, subtree_com, rootid, cdof, body_dof0, dof_parent, qfrc)
 
 
+@njit(_nrt=False, error_model="numpy")
+def _transmission_loop(n, trn_i, trn_f, xquat, site_xpos, site_xmat, qvel, rowadr, rownnz, colind, moment, act_len,
+                       capacity, cdof, subtree_com, act_vel):
+    for _ in range(n):
+        K.site_transmissions(trn_i, trn_f, xquat, site_xpos, site_xmat, cdof, subtree_com, qvel, rowadr, rownnz, colind,
+                             moment, act_len, act_vel, capacity)
+
+
 @njit(_nrt=False)
 def _mujoco_loop(step1, step2, m_addr, d_addr, n):
     for _ in range(n):
@@ -72,15 +84,20 @@ def _per_step(f, n: int) -> float:
     return (time.perf_counter() - t0) / n
 
 
-def measure(sim: Simulator, steps: int, repeats: int) -> dict[str, float]:
-    """Medians [s per step] of the simulator, bare mj_step and the parts, interleaved."""
+def measure(sim: Simulator, ref: Simulator, steps: int, repeats: int) -> dict[str, float]:
+    """Medians [s per step] of the simulator, bare mj_step (of ``ref``: the same simulator with
+    MuJoCo's own transmissions) and the parts, interleaved."""
     m, d = sim.model, sim.data
     args = sim._bind_kernel()
+    trn = sim._trn_args
     step1, step2 = stepper.step_functions()
     for part in range(4):  # compile
         _kernel_loop(1, part, *args)
-    res: dict[str, list[float]] = {k: [] for k in ("sim", "bare", "mujoco", "kernel", "springs", "wheel_rail", "rest")}
-    gain, bias = m.actuator_gainprm.copy(), m.actuator_biasprm.copy()
+    _transmission_loop(1, *trn, d.cdof, d.subtree_com, d.actuator_velocity)
+    res: dict[str, list[float]] = {k: [] for k in ("sim", "bare", "mujoco", "transmission", "kernel", "springs",
+                                                   "wheel_rail", "rest")}
+    mr = ref.model
+    gain, bias = mr.actuator_gainprm.copy(), mr.actuator_biasprm.copy()
     for _ in range(repeats):
         sim.reset()
         sim.step(4000)  # into the transition / curve
@@ -91,20 +108,23 @@ def measure(sim: Simulator, steps: int, repeats: int) -> dict[str, float]:
             res[key].append(_per_step(lambda n, p=part: _kernel_loop(n, p, *args), steps))
             sim.ws_s[:], sim.speed_state[:] = ws, ss
         sim._forces()  # leave the outputs of this state
+        res["transmission"].append(_per_step(
+            lambda n: _transmission_loop(n, *trn, d.cdof, d.subtree_com, d.actuator_velocity), steps))
         # MuJoCo inside the simulator: the same state, dampers active, the kernel's forces held
         d2 = mujoco.MjData(m)
         d2.qpos[:], d2.qvel[:], d2.act[:], d2.ctrl[:] = d.qpos, d.qvel, d.act, d.ctrl
         d2.qfrc_applied[:] = d.qfrc_applied
         res["mujoco"].append(_per_step(lambda n: _mujoco_loop(step1, step2, m._address, d2._address, n), steps))
-        # bare mj_step of the same model from the same state (creep dampers off: without the
-        # kernel's bias terms they would act as real dampers; no applied forces)
-        m.actuator_gainprm[sim.damper_actuators] = 0.0
-        m.actuator_biasprm[sim.damper_actuators] = 0.0
-        d3 = mujoco.MjData(m)
+        # bare mj_step of the same model from the same state, every transmission MuJoCo's own
+        # (creep dampers off: without the kernel's bias terms they would act as real dampers;
+        # no applied forces)
+        mr.actuator_gainprm[ref.damper_actuators] = 0.0
+        mr.actuator_biasprm[ref.damper_actuators] = 0.0
+        d3 = mujoco.MjData(mr)
         d3.qpos[:], d3.qvel[:] = d.qpos, d.qvel
-        res["bare"].append(_per_step(lambda n: mujoco.mj_step(m, d3, nstep=n), steps))
-        m.actuator_gainprm[:] = gain
-        m.actuator_biasprm[:] = bias
+        res["bare"].append(_per_step(lambda n: mujoco.mj_step(mr, d3, nstep=n), steps))
+        mr.actuator_gainprm[:] = gain
+        mr.actuator_biasprm[:] = bias
     return {k: statistics.median(v) for k, v in res.items()}
 
 
@@ -118,18 +138,23 @@ def main() -> None:
     if args.dt_ms is not None:
         params = VehicleParams().replace(**{"simulation.timestep_s": args.dt_ms * 1e-3})  # range-checked
     sim = Simulator.from_scenario(PAPER_CURVE, params=params, coupling="coupled")
+    ref = Simulator.from_scenario(PAPER_CURVE, params=params, coupling="coupled", compiled_transmission=False)
     sim.step(200)  # warm-up (loads or compiles the stepping loop)
     m = sim.model
-    r = measure(sim, args.steps, args.repeats)
+    r = measure(sim, ref, args.steps, args.repeats)
     dt = m.opt.timestep
     us = {k: v * 1e6 for k, v in r.items()}
     print(f"model: nbody={m.nbody} nv={m.nv} nu={m.nu}, dt = {dt * 1e3:.2f} ms, one core")
     print(f"simulator step      : {us['sim']:8.1f} us  -> real-time factor {dt / r['sim']:6.1f}x")
-    print(f"bare mj_step        : {us['bare']:8.1f} us  -> real-time factor {dt / r['bare']:6.1f}x")
-    print(f"  mj_step1+mj_step2 in the simulator's state (creep dampers, applied forces): {us['mujoco']:6.1f} us")
+    print(f"bare mj_step        : {us['bare']:8.1f} us  -> real-time factor {dt / r['bare']:6.1f}x "
+          "(MuJoCo alone: every transmission its own)")
+    print(f"  mj_step1+mj_step2 in the simulator's state (actuators as joint transmissions, creep dampers, applied "
+          f"forces): {us['mujoco']:6.1f} us")
+    print(f"  site transmissions of the {m.nu} actuators, compiled: {us['transmission']:6.1f} us")
     print(f"  force kernel alone: {us['kernel']:6.1f} us (springs {us['springs']:.1f}, wheel-rail contact "
           f"{us['wheel_rail']:.1f}, speed controller + generalized forces {us['rest']:.1f})")
     print(f"ratio simulator / bare mj_step: {r['sim'] / r['bare']:5.2f}")
+    print(f"ratio simulator / MuJoCo's part in the simulator: {r['sim'] / r['mujoco']:5.2f}")
     if abs(CHOSEN_TIMESTEP_S - dt) > 1e-12:
         p = VehicleParams().replace(**{"simulation.timestep_s": CHOSEN_TIMESTEP_S})
         sim2 = Simulator.from_scenario(PAPER_CURVE, params=p, coupling="coupled")

@@ -9,9 +9,10 @@ Usable without gymnasium::
         sim.step(20)
     print(sim.attack_angles())
 
-Each physics step is ``mj_step1`` -> force kernel (irw_gym.physics.contact: suspension
-springs, wheel-rail contact, speed controller, implicit creep-damper parameters) ->
-``mj_step2``: forces are recomputed from the current state every step.
+Each physics step is ``mj_step1`` -> the actuators' site transmissions (compiled,
+contact.site_transmissions) -> force kernel (irw_gym.physics.contact: suspension springs,
+wheel-rail contact, speed controller, implicit creep-damper parameters) -> ``mj_step2``:
+forces are recomputed from the current state every step.
 
 Wheelsets are listed front to back. For each: angle of attack [rad] (paper's sign,
 docs/conventions.md), lateral displacement relative to the track centre line [m] (+ left),
@@ -170,6 +171,11 @@ class Simulator:
         the vehicle as it runs, ``self.nominal_params`` the vehicle as designed, from which a
         coupling preset (eq. 7) and :meth:`command_range` are computed. :meth:`from_scenario`
         also takes the speed and offset from it.
+    compiled_transmission: the actuators' site transmissions (creep dampers, couplings) are
+        computed by the compiled code after every ``mj_step1`` and MuJoCo gets cheap joint
+        transmissions in their place (contact.site_transmissions; bit-identical trajectories,
+        tests/physics/test_transmission.py). ``False``: MuJoCo computes them itself (the
+        reference; about 16 % slower for the three-car train).
     """
 
     def __init__(
@@ -185,6 +191,7 @@ class Simulator:
         extra_load_N: float = 0.0,
         vehicle=DEFAULT_VEHICLE,
         scenario: Scenario | None = None,
+        compiled_transmission: bool = True,
     ) -> None:
         if model not in MODEL_KINDS:
             raise ValueError(f"model must be one of {list(MODEL_KINDS)}, got {model!r}")
@@ -230,6 +237,7 @@ class Simulator:
         self.data = mujoco.MjData(self.model)
         self.table = contact_table_for(self.params)
         self._pack()
+        self._pack_transmission(bool(compiled_transmission))
         self.reset()
 
     @classmethod
@@ -398,6 +406,82 @@ class Simulator:
         self._dof_parent = np.ascontiguousarray(m.dof_parentid.astype(np.int64))
         self.kernel_scratch = np.zeros((2 * len(self.wh_i), K.SCRATCH_N))  # wheel_rail_kernel's intermediates
 
+    def _pack_transmission(self, compiled: bool) -> None:
+        """The actuators' site transmissions in compiled code (contact.site_transmissions).
+
+        ``compiled``: MuJoCo gets every actuator as a joint transmission (on its site body's own
+        joint: nearly free; lengths, velocities and moment rows are overwritten after every
+        mj_step1). The model keeps the ``nJmom`` it was compiled with for the site
+        transmissions, so the rewritten rows fit. Otherwise, or if an actuator is not a site
+        transmission of the supported kinds (no reference site; a reference site with a
+        rotational gear only), MuJoCo computes the site transmissions itself: the reference
+        of tests/physics/test_transmission.py and of the benchmark's bare mj_step.
+        """
+        m = self.model
+        self._site_trnid = m.actuator_trnid.copy()  # MuJoCo's own transmissions (for _forward)
+        rows = []
+        for a in range(m.nu):
+            site, ref = int(m.actuator_trnid[a, 0]), int(m.actuator_trnid[a, 1])
+            gear = m.actuator_gear[a]
+            if m.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_SITE or (ref >= 0 and np.any(gear[:3] != 0.0)):
+                compiled = False
+                break
+            b = int(m.site_bodyid[site])
+
+            def chain(body: int) -> set[int]:
+                dofs = set()
+                while body > 0:
+                    dofs.update(range(m.body_dofadr[body], m.body_dofadr[body] + m.body_dofnum[body]))
+                    body = int(m.body_parentid[body])
+                return dofs
+
+            if ref < 0:
+                dofs = sorted(chain(b))
+                rb = -1
+            else:
+                rb = int(m.site_bodyid[ref])
+                own, other = chain(b), chain(rb)
+                dofs = [j if j in own else -j - 1 for j in sorted(own ^ other)]
+            rows.append((a, site, b, int(m.body_rootid[b]), ref, rb, dofs))
+        self.compiled_transmission = bool(compiled) and m.nu > 0
+        if not self.compiled_transmission:
+            self.trn_i = np.zeros((0, K.TI_DOF0 + 1), dtype=np.int64)
+            self.trn_f = np.zeros((0, K.TF_N))
+            return
+        width = max(len(r[-1]) for r in rows)
+        self.trn_i = np.full((len(rows), K.TI_DOF0 + width), -1, dtype=np.int64)
+        self.trn_f = np.zeros((len(rows), K.TF_N))
+        for k, (a, site, b, root, ref, rb, dofs) in enumerate(rows):
+            self.trn_i[k, :K.TI_DOF0] = [a, site, b, root, ref, rb, len(dofs)]
+            self.trn_i[k, K.TI_DOF0:K.TI_DOF0 + len(dofs)] = dofs
+            self.trn_f[k, K.TF_GEAR:K.TF_GEAR + 6] = m.actuator_gear[a]
+            self.trn_f[k, K.TF_QUAT:K.TF_QUAT + 4] = m.site_quat[site]
+            if ref >= 0:
+                self.trn_f[k, K.TF_REFQUAT:K.TF_REFQUAT + 4] = m.site_quat[ref]
+        self._joint_transmissions()
+
+    def _joint_transmissions(self) -> None:
+        """MuJoCo's part of the compiled transmissions: a joint transmission on each actuator's
+        site body's own joint (its results are overwritten after mj_step1)."""
+        m = self.model
+        for a in range(m.nu):
+            m.actuator_trntype[a] = int(mujoco.mjtTrn.mjTRN_JOINT)
+            m.actuator_trnid[a] = [int(m.body_jntadr[m.site_bodyid[self._site_trnid[a, 0]]]), -1]
+
+    def _forward(self) -> None:
+        """mj_forward with MuJoCo's own site transmissions (the state after reset is exactly
+        that of a model stepped by MuJoCo alone)."""
+        m, d = self.model, self.data
+        if not self.compiled_transmission:
+            mujoco.mj_forward(m, d)
+            return
+        m.actuator_trntype[:] = int(mujoco.mjtTrn.mjTRN_SITE)
+        m.actuator_trnid[:] = self._site_trnid
+        try:
+            mujoco.mj_forward(m, d)
+        finally:
+            self._joint_transmissions()
+
     # ------------------------------------------------------------------ state ----------
     def reset(self, initial_offset_m: float | None = None) -> None:
         """Place the train on the track at rest in its static equilibrium, moving at speed."""
@@ -455,7 +539,7 @@ class Simulator:
         # wheel spin: rolling without slip at the nominal radius
         d.qvel[self._spin_dofs] = V / r0
         self.ws_s[:] = [s_front + w.x_nominal_m for w in L.wheelsets]
-        mujoco.mj_forward(m, d)
+        self._forward()
         self._forces()  # outputs of the initial state
 
     def _static_overlap(self, Q0: float) -> float:
@@ -484,6 +568,8 @@ class Simulator:
             _creep.KALKER_TAB, self.prm, self.drive_b, self.drive_share, self.speed_state, self.body_forces,
             self.out_w, self.out_ws, d.cdof, self._body_dof0, self._dof_parent, d.qfrc_applied, self.kernel_scratch,
         )
+        self._trn_args = (self.trn_i, self.trn_f, d.xquat, d.site_xpos, d.site_xmat, d.qvel, d.moment_rowadr,
+                          d.moment_rownnz, d.moment_colind, d.actuator_moment, d.actuator_length, int(m.nJmom))
         return args
 
     def _forces(self) -> int:
@@ -492,11 +578,15 @@ class Simulator:
         args = self.__dict__.get("_kernel_args")
         if args is None:
             args = self._bind_kernel()
-        return _stepper.forces(*args)
+        st = _stepper.forces(*self._trn_args, *args)
+        if st == K.STATUS_TRANSMISSION:
+            raise RuntimeError("the compiled site transmissions exceed the model's nJmom")
+        return st
 
     def __getstate__(self) -> dict:
         state = dict(self.__dict__)
         state.pop("_kernel_args", None)  # views into MjData/MjModel memory: rebound after unpickling
+        state.pop("_trn_args", None)
         return state
 
     # ------------------------------------------------------------------ control ----------
@@ -557,7 +647,9 @@ class Simulator:
         # the whole period in one compiled call (irw_gym.physics.stepper): rate limit,
         # mj_step1, force kernel, status check (break before mj_step2), mj_step2
         st, _ = _stepper.run_period(step1, step2, m._address, d._address, int(n), d.ctrl, ca, self.command,
-                                    rate * m.opt.timestep, limit_rate, *args)
+                                    rate * m.opt.timestep, limit_rate, *self._trn_args, *args)
+        if st == K.STATUS_TRANSMISSION:
+            raise RuntimeError("the compiled site transmissions exceed the model's nJmom")
         if st != K.STATUS_OK:
             if st == K.STATUS_NONFINITE:
                 self._diverge("non-finite contact state", "nonfinite")

@@ -5,7 +5,10 @@ physics step, exactly what :meth:`irw_gym.physics.simulator.Simulator.step` did 
 
 1. the coupling command: with a torque rate limit ``ctrl += clip(command - ctrl, -r dt,
    +r dt)``, otherwise ``ctrl = command`` (set once before the loop);
-2. ``mj_step1`` (positions, velocities, actuator lengths/velocities of the current state);
+2. ``mj_step1`` (positions, velocities, actuator lengths/velocities of the current state),
+   then the actuators' site transmissions written into MuJoCo's actuator lengths, velocities
+   and moments (:func:`irw_gym.physics.contact.site_transmissions`; MuJoCo itself computes
+   cheap joint transmissions for them);
 3. the force kernel (:func:`irw_gym.physics.contact.step_kernel`: springs, wheel-rail
    contact, speed controller, creep-damper parameters) into ``qfrc_applied``;
 4. the kernel's status: on divergence (non-finite contact state, a wheelset off the rails)
@@ -81,6 +84,7 @@ def _kernel_source_tag() -> str:
 def _compile(source_tag: str):
     @njit(nogil=True, cache=True, error_model="numpy", _nrt=False)
     def run_period(step1, step2, m_addr, d_addr, n, ctrl, coupling_act, command, rate_dt, limit_rate,
+                   trn_i, trn_f, xquat, site_xpos, site_xmat, qvel, rowadr, rownnz, colind, moment, act_len, capacity,
                    xpos, xmat, xipos, cvel, subtree_com, rootid, act_vel, gainprm, biasprm,
                    sp_i, sp_f, wh_i, wh_f, ws_i, ws_s, tr, table, tmeta, hertz_tab, kalker_t, kalker_nu, kalker_tab,
                    prm, drive_b, drive_share, speed_state, frc, out_w, out_ws, cdof, body_dof0, dof_parent, qfrc, scratch):
@@ -88,7 +92,9 @@ def _compile(source_tag: str):
 
         ``rate_dt`` [N m per step]: the torque rate limit times the time step; ``limit_rate``:
         apply it (torque mode with a rate limit), otherwise ctrl[coupling_act] = command.
-        The remaining arguments are those of :func:`irw_gym.physics.contact.step_kernel`.
+        ``trn_i`` ... ``capacity``: the compiled site transmissions
+        (:func:`irw_gym.physics.contact.site_transmissions`; ``trn_i`` with no rows: MuJoCo's
+        own). The remaining arguments are those of :func:`irw_gym.physics.contact.step_kernel`.
         """
         _tag = source_tag  # noqa: F841 (part of the cache key, see _kernel_source_tag)
         nc = coupling_act.shape[0]
@@ -108,6 +114,10 @@ def _compile(source_tag: str):
                         dlt = rate_dt
                     ctrl[a] = cur + dlt
             step1(m_addr, d_addr)
+            st = K.site_transmissions(trn_i, trn_f, xquat, site_xpos, site_xmat, cdof, subtree_com, qvel, rowadr,
+                                      rownnz, colind, moment, act_len, act_vel, capacity)
+            if st != K.STATUS_OK:
+                return st, k
             st = K.step_kernel(xpos, xmat, xipos, cvel, subtree_com, rootid, act_vel, gainprm, biasprm,
                                sp_i, sp_f, wh_i, wh_f, ws_i, ws_s, tr, table, tmeta, hertz_tab, kalker_t, kalker_nu,
                                kalker_tab, prm, drive_b, drive_share, speed_state, frc, out_w, out_ws, cdof, body_dof0,
@@ -118,11 +128,17 @@ def _compile(source_tag: str):
         return K.STATUS_OK, n
 
     @njit(cache=True, error_model="numpy", _nrt=False)
-    def forces(xpos, xmat, xipos, cvel, subtree_com, rootid, act_vel, gainprm, biasprm,
+    def forces(trn_i, trn_f, xquat, site_xpos, site_xmat, qvel, rowadr, rownnz, colind, moment, act_len, capacity,
+               xpos, xmat, xipos, cvel, subtree_com, rootid, act_vel, gainprm, biasprm,
                sp_i, sp_f, wh_i, wh_f, ws_i, ws_s, tr, table, tmeta, hertz_tab, kalker_t, kalker_nu, kalker_tab,
                prm, drive_b, drive_share, speed_state, frc, out_w, out_ws, cdof, body_dof0, dof_parent, qfrc, scratch):
-        """The force kernel of the current state alone (Simulator._forces); returns its status."""
+        """The compiled site transmissions and the force kernel of the current state alone
+        (Simulator._forces, after mj_forward); returns the status."""
         _tag = source_tag  # noqa: F841 (part of the cache key)
+        st = K.site_transmissions(trn_i, trn_f, xquat, site_xpos, site_xmat, cdof, subtree_com, qvel, rowadr, rownnz,
+                                  colind, moment, act_len, act_vel, capacity)
+        if st != K.STATUS_OK:
+            return st
         return K.step_kernel(xpos, xmat, xipos, cvel, subtree_com, rootid, act_vel, gainprm, biasprm,
                              sp_i, sp_f, wh_i, wh_f, ws_i, ws_s, tr, table, tmeta, hertz_tab, kalker_t, kalker_nu,
                              kalker_tab, prm, drive_b, drive_share, speed_state, frc, out_w, out_ws, cdof, body_dof0,
@@ -132,5 +148,6 @@ def _compile(source_tag: str):
 
 
 #: run_period(step1, step2, m_addr, d_addr, n, ctrl, coupling_act, command, rate_dt, limit_rate,
-#: *kernel_args) -> (status, steps completed); forces(*kernel_args) -> status
+#: *transmission_args, *kernel_args) -> (status, steps completed);
+#: forces(*transmission_args, *kernel_args) -> status
 run_period, forces = _compile(_kernel_source_tag())

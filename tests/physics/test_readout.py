@@ -78,8 +78,11 @@ def test_channels_are_the_accessors_bit_for_bit(vehicle, scenario):
         for name, want in _reference(sim).items():
             want = np.asarray(want, dtype=np.float64).ravel()
             got = q[ro.slices[name]]
-            if name in BLAS_CHANNELS and not fused:  # another BLAS rounds differently: within an ulp
-                np.testing.assert_array_almost_equal_nulp(got, want, nulp=1)
+            if name in BLAS_CHANNELS and not fused:
+                # another BLAS kernel (OpenBLAS picks one per processor: on AMD Zen its 3-vector
+                # dot is not the FMA chain) rounds each dot differently; the lateral acceleration
+                # sums several of them: within a few ulp
+                np.testing.assert_array_almost_equal_nulp(got, want, nulp=4)
             else:
                 assert got.tobytes() == want.tobytes(), (k, name, got, want)
             checked += 1
