@@ -14,6 +14,8 @@ one run (the machine is shared and noisy: compare numbers of the same run):
   irw_gym.physics.contact.site_transmissions), the compiled site transmissions,
   the force kernel alone and its split (springs / wheel-rail contact / speed controller +
   generalized forces), each in a compiled loop without Python in between;
+* the simulator with MuJoCo's own site transmissions (``compiled_transmission=False``) and
+  ``mj_transmission`` alone for both models;
 * the real-time factor at the default time step and at the one chosen by the time-step
   study (docs/timestep_study.md), when they differ.
 
@@ -94,14 +96,18 @@ def measure(sim: Simulator, ref: Simulator, steps: int, repeats: int) -> dict[st
     for part in range(4):  # compile
         _kernel_loop(1, part, *args)
     _transmission_loop(1, *trn, d.cdof, d.subtree_com, d.actuator_velocity)
-    res: dict[str, list[float]] = {k: [] for k in ("sim", "bare", "mujoco", "transmission", "kernel", "springs",
-                                                   "wheel_rail", "rest")}
+    res: dict[str, list[float]] = {k: [] for k in ("sim", "sim_mujoco_trn", "bare", "mujoco", "transmission",
+                                                   "trn_site", "trn_joint", "kernel", "springs", "wheel_rail",
+                                                   "rest")}
     mr = ref.model
     gain, bias = mr.actuator_gainprm.copy(), mr.actuator_biasprm.copy()
     for _ in range(repeats):
         sim.reset()
         sim.step(4000)  # into the transition / curve
         res["sim"].append(_per_step(sim.step, steps))
+        ref.reset()  # the same simulator with MuJoCo's own site transmissions (the same trajectory)
+        ref.step(4000)
+        res["sim_mujoco_trn"].append(_per_step(ref.step, steps))
         # the parts on this state (kernel alone: no integration in between)
         ws, ss = sim.ws_s.copy(), sim.speed_state.copy()
         for key, part in (("kernel", 0), ("springs", 1), ("wheel_rail", 2), ("rest", 3)):
@@ -123,6 +129,10 @@ def measure(sim: Simulator, ref: Simulator, steps: int, repeats: int) -> dict[st
         d3 = mujoco.MjData(mr)
         d3.qpos[:], d3.qvel[:] = d.qpos, d.qvel
         res["bare"].append(_per_step(lambda n: mujoco.mj_step(mr, d3, nstep=n), steps))
+        # mj_transmission alone (a Python call each): MuJoCo's site transmissions of the
+        # reference model, and the joint transmissions it computes inside the simulator
+        res["trn_site"].append(_per_step(lambda n: [mujoco.mj_transmission(mr, d3) for _ in range(n)], steps))
+        res["trn_joint"].append(_per_step(lambda n: [mujoco.mj_transmission(m, d2) for _ in range(n)], steps))
         mr.actuator_gainprm[:] = gain
         mr.actuator_biasprm[:] = bias
     return {k: statistics.median(v) for k, v in res.items()}
@@ -150,9 +160,14 @@ def main() -> None:
           "(MuJoCo alone: every transmission its own)")
     print(f"  mj_step1+mj_step2 in the simulator's state (actuators as joint transmissions, creep dampers, applied "
           f"forces): {us['mujoco']:6.1f} us")
-    print(f"  site transmissions of the {m.nu} actuators, compiled: {us['transmission']:6.1f} us")
+    print(f"  site transmissions of the {m.nu} actuators, compiled: {us['transmission']:6.1f} us "
+          f"(mj_transmission: MuJoCo's site transmissions {us['trn_site']:.1f} us, the joint transmissions it "
+          f"computes inside the simulator {us['trn_joint']:.1f} us)")
     print(f"  force kernel alone: {us['kernel']:6.1f} us (springs {us['springs']:.1f}, wheel-rail contact "
           f"{us['wheel_rail']:.1f}, speed controller + generalized forces {us['rest']:.1f})")
+    print(f"simulator with MuJoCo's own site transmissions (compiled_transmission=False, the same trajectory): "
+          f"{us['sim_mujoco_trn']:.1f} us -> the compiled transmissions save "
+          f"{100 * (1 - r['sim'] / r['sim_mujoco_trn']):.0f} %")
     print(f"ratio simulator / bare mj_step: {r['sim'] / r['bare']:5.2f}")
     print(f"ratio simulator / MuJoCo's part in the simulator: {r['sim'] / r['mujoco']:5.2f}")
     if abs(CHOSEN_TIMESTEP_S - dt) > 1e-12:

@@ -18,6 +18,12 @@ import numpy as np
 from gymnasium import spaces
 
 
+def _clip_unit(a: np.ndarray) -> np.ndarray:
+    """a clipped to [-1, 1] (np.clip's values; np.clip costs several us on a 2-vector, once per
+    agent step)."""
+    return np.minimum(np.maximum(a, -1.0), 1.0)
+
+
 class ActionType:
     """Base class; subclasses define :meth:`to_physical` / :meth:`from_physical`, ``mode`` and ``unit``."""
 
@@ -48,9 +54,9 @@ class ActionType:
             raise ValueError(f"action must be an array of shape {shape} with values in [-1, 1], got {action!r}") from None
         if a.shape != (self.n,):
             raise ValueError(f"action must have shape {shape} (one entry per coupling, front to back), got shape {a.shape}")
-        if not np.all(np.isfinite(a)):
+        if not np.isfinite(a).all():
             raise ValueError(f"action must be finite (no NaN/inf), got {a}")
-        return np.clip(a, -1.0, 1.0)
+        return _clip_unit(a)
 
     def to_physical(self, action) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -66,7 +72,7 @@ class TorqueAction(ActionType):
     unit = "N m"
 
     def to_physical(self, action) -> np.ndarray:
-        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        a = _clip_unit(np.asarray(action, dtype=np.float64))
         return a * self._range()[1]
 
     def from_physical(self, command) -> np.ndarray:
@@ -81,7 +87,7 @@ class StiffnessAction(ActionType):
     unit = "N m/rad"
 
     def to_physical(self, action) -> np.ndarray:
-        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        a = _clip_unit(np.asarray(action, dtype=np.float64))
         lo, hi = self._range()
         return lo + 0.5 * (a + 1.0) * (hi - lo)
 

@@ -613,10 +613,10 @@ class Simulator:
         u = np.asarray(command, dtype=np.float64).reshape(-1)
         if u.shape != (len(self.coupling_names),):
             raise ValueError(f"command must have shape ({len(self.coupling_names)},), got {np.shape(command)}")
-        if not np.all(np.isfinite(u)):
+        if not np.isfinite(u).all():
             raise ValueError(f"command must be finite, got {u}")
         lo, hi = self.command_range()
-        self.command = np.clip(u, lo, hi)
+        self.command = np.minimum(np.maximum(u, lo), hi)  # np.clip's values, without its overhead
 
     # ------------------------------------------------------------------ stepping ---------
     @property
