@@ -175,7 +175,7 @@ class Simulator:
         computed by the compiled code after every ``mj_step1`` and MuJoCo gets cheap joint
         transmissions in their place (contact.site_transmissions; bit-identical trajectories,
         tests/physics/test_transmission.py). ``False``: MuJoCo computes them itself (the
-        reference; about 16 % slower for the three-car train).
+        reference; about a quarter slower for the three-car train, benchmarks/bench_physics.py).
     """
 
     def __init__(
@@ -419,6 +419,14 @@ class Simulator:
         """
         m = self.model
         self._site_trnid = m.actuator_trnid.copy()  # MuJoCo's own transmissions (for _forward)
+
+        def chain(body: int) -> set[int]:  # the dofs moving ``body`` (mj_jac's chain)
+            dofs = set()
+            while body > 0:
+                dofs.update(range(m.body_dofadr[body], m.body_dofadr[body] + m.body_dofnum[body]))
+                body = int(m.body_parentid[body])
+            return dofs
+
         rows = []
         for a in range(m.nu):
             site, ref = int(m.actuator_trnid[a, 0]), int(m.actuator_trnid[a, 1])
@@ -427,14 +435,6 @@ class Simulator:
                 compiled = False
                 break
             b = int(m.site_bodyid[site])
-
-            def chain(body: int) -> set[int]:
-                dofs = set()
-                while body > 0:
-                    dofs.update(range(m.body_dofadr[body], m.body_dofadr[body] + m.body_dofnum[body]))
-                    body = int(m.body_parentid[body])
-                return dofs
-
             if ref < 0:
                 dofs = sorted(chain(b))
                 rb = -1
