@@ -91,3 +91,14 @@ def test_pickled_simulator_keeps_its_compiled_transmissions():
     clone.step(2000)
     ref.step(2000)
     assert np.array_equal(_state(ref), _state(clone))
+
+
+def test_an_unsupported_transmission_is_left_to_mujoco():
+    """A reference-site actuator with a translational gear (not written out in compiled code):
+    the whole model keeps MuJoCo's own site transmissions."""
+    sim = Simulator.from_scenario(CANTED, coupling="coupled", compiled_transmission=False)
+    m = sim.model
+    m.actuator_gear[0] = [1.0, 0.0, 0.0, 0.0, 0.0, 1.0]  # the first coupling spring, now also translational
+    sim._pack_transmission(True)
+    assert not sim.compiled_transmission and len(sim.trn_i) == 0
+    assert np.all(m.actuator_trntype == mujoco.mjtTrn.mjTRN_SITE)
