@@ -64,7 +64,8 @@ class FeedbackLaw:
 
     def __init__(self, b_m: np.ndarray, k7_N_m_per_rad: np.ndarray, dt_s: float, kp: float = KP_N_M_PER_RAD,
                  ki: float = KI_N_M_PER_RAD_S, schedule=SCHEDULE, tangent_curvature: float = TANGENT_CURVATURE,
-                 flange_gate_m: float | None = None, gate_on_s: float = 0.5, gate_off_s: float = 2.0):
+                 flange_gate_m: float | None = None, gate_on_s: float = 0.5, gate_off_s: float = 2.0,
+                 offset_rad: float = 0.0):
         self.b = np.asarray(b_m, dtype=float)
         self.k7 = np.asarray(k7_N_m_per_rad, dtype=float)
         self.dt = float(dt_s)
@@ -79,6 +80,9 @@ class FeedbackLaw:
         self.flange_gate = None if flange_gate_m is None else float(flange_gate_m)
         self.gate_on_s, self.gate_off_s = float(gate_on_s), float(gate_off_s)
         self.soft = np.zeros_like(self.b)
+        # setpoint offset [rad]: the PI holds the relative yaw at radial + offset x sign(kappa)
+        # (0: radial; scripts/setpoint_study.py tries others)
+        self.offset = float(offset_rad)
 
     def factor(self, kappa: np.ndarray, cant: np.ndarray, speed: float) -> np.ndarray:
         """Scheduled k_psi / k_psi(eq. 7) per pair (1 on tangent track)."""
@@ -97,6 +101,8 @@ class FeedbackLaw:
             self.soft = np.clip(self.soft + step, 0.0, 1.0)
             f = 1.0 - self.soft * (1.0 - f)
         e = dpsi - 2.0 * self.b * kappa
+        if self.offset != 0.0:
+            e = e - self.offset * np.sign(kappa)
         w = np.where(np.abs(kappa) < self.tangent_curvature, 0.0, np.clip((f - 0.5) / 0.5, 0.0, 1.0))
         self.integral = np.where(w > 0.0, self.integral + e * self.dt, 0.0)
         return f, w, -self.kp * e - self.ki * self.integral
@@ -121,7 +127,8 @@ class FeedbackController(Controller):
     needs_binding = True
 
     def __init__(self, action_mode: str = "torque", kp: float = KP_N_M_PER_RAD, ki: float = KI_N_M_PER_RAD_S,
-                 schedule=SCHEDULE, flange_gate_m: float | None = None, name: str | None = None):
+                 schedule=SCHEDULE, flange_gate_m: float | None = None, name: str | None = None,
+                 offset_rad: float = 0.0):
         super().__init__()
         if action_mode not in ("torque", "stiffness"):
             raise ValueError(f"action_mode must be 'torque' or 'stiffness', got {action_mode!r}")
@@ -129,6 +136,7 @@ class FeedbackController(Controller):
         self.gains = {"kp_N_m_per_rad": float(kp), "ki_N_m_per_rad_s": float(ki)}
         self.schedule = tuple((float(d), float(f)) for d, f in schedule)
         self.flange_gate_m = flange_gate_m
+        self.offset_rad = float(offset_rad)
         self.name = name or ("feedback" if action_mode == "torque" else "feedback_stiffness")
         self.law: FeedbackLaw | None = None
 
@@ -145,7 +153,7 @@ class FeedbackController(Controller):
         couplings = u.layout.couplings
         self.law = FeedbackLaw([c.b_m for c in couplings], [c.k_psi_eq7_N_m_per_rad for c in couplings], u.dt,
                                self.gains["kp_N_m_per_rad"], self.gains["ki_N_m_per_rad_s"], self.schedule,
-                               flange_gate_m=self.flange_gate_m)
+                               flange_gate_m=self.flange_gate_m, offset_rad=self.offset_rad)
         st, scale = u.observation_structure, u.obs_table.scale
         self._read = {k: (st[k], scale[st[k]]) for k in ("coupling_relative_yaw", "curvature", "cant", "speed",
                                                            "lateral_displacement_sensor")}
@@ -173,4 +181,4 @@ class FeedbackController(Controller):
 
     def describe(self):
         return {**super().describe(), "action_mode": self.action_mode, "gains": dict(self.gains),
-                "schedule": self.schedule}
+                "schedule": self.schedule, "offset_rad": self.offset_rad}

@@ -46,6 +46,21 @@ def test_feedback_law_integrates_the_radial_error_on_curves_only():
     np.testing.assert_allclose(tau1[0], -1e5 * 1e-3 - 5e5 * 1e-3 * 0.02)
 
 
+def test_feedback_setpoint_offset_shifts_the_error_on_curves_only():
+    """scripts/setpoint_study.py's offset: the PI sees the relative yaw minus radial minus the
+    offset in the curve's sense (so it holds radial + offset), nothing changes on tangent."""
+    plain = FeedbackLaw(b_m=[0.9, 0.9], k7_N_m_per_rad=[4.335e5, 4.335e5], dt_s=0.02)
+    shifted = FeedbackLaw(b_m=[0.9, 0.9], k7_N_m_per_rad=[4.335e5, 4.335e5], dt_s=0.02, offset_rad=0.5e-3)
+    kappa = np.array([-1 / 200.0, 0.0])  # pair I in a right-hand curve, pair II on tangent
+    dpsi = 2 * 0.9 * kappa + np.array([-0.5e-3, 1e-3])  # pair I: 0.5 mrad beyond radial in the curve's sense
+    tau_plain = plain.torque(dpsi, kappa, np.zeros(2), 11.0)
+    tau_shifted = shifted.torque(dpsi, kappa, np.zeros(2), 11.0)
+    assert tau_plain[0] > 0  # plain: pulls pair I back to radial
+    assert abs(tau_shifted[0]) < 1e-9 * tau_plain[0]  # shifted: pair I is at its setpoint (to round-off)
+    assert tau_plain[1] == tau_shifted[1] == 0.0  # tangent: no PI either way
+    assert FeedbackController(offset_rad=0.5e-3).describe()["offset_rad"] == 0.5e-3
+
+
 def test_search_finds_a_sharp_optimum_a_grid_would_miss():
     def score(k):  # the knife edge's shape: a dip 3 % wide at 0.8 k7 on a slope toward it
         x = abs(k / 1e5 - 0.8)
