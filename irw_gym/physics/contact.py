@@ -680,35 +680,15 @@ def site_transmissions(trn_i, trn_f, xquat, site_xpos, site_xmat, cdof, subtree_
         ref = trn_i[k, TI_REF]
         g0, g1, g2 = trn_f[k, TF_GEAR], trn_f[k, TF_GEAR + 1], trn_f[k, TF_GEAR + 2]
         g3, g4, g5 = trn_f[k, TF_GEAR + 3], trn_f[k, TF_GEAR + 4], trn_f[k, TF_GEAR + 5]
-        rowadr[a] = adr
-        n = 0
-        v = 0.0
         if ref < 0:
+            # wrench f, t in the world frame; offset of the site from its tree's subtree_com
             root = trn_i[k, TI_ROOT]
-            f0 = site_xmat[s, 0] * g0 + site_xmat[s, 1] * g1 + site_xmat[s, 2] * g2
-            f1 = site_xmat[s, 3] * g0 + site_xmat[s, 4] * g1 + site_xmat[s, 5] * g2
-            f2 = site_xmat[s, 6] * g0 + site_xmat[s, 7] * g1 + site_xmat[s, 8] * g2
-            t0 = site_xmat[s, 0] * g3 + site_xmat[s, 1] * g4 + site_xmat[s, 2] * g5
-            t1 = site_xmat[s, 3] * g3 + site_xmat[s, 4] * g4 + site_xmat[s, 5] * g5
-            t2 = site_xmat[s, 6] * g3 + site_xmat[s, 7] * g4 + site_xmat[s, 8] * g5
+            f0, f1, f2 = _mat_vec(site_xmat, s, g0, g1, g2)
+            t0, t1, t2 = _mat_vec(site_xmat, s, g3, g4, g5)
             o0 = site_xpos[s, 0] - subtree_com[root, 0]
             o1 = site_xpos[s, 1] - subtree_com[root, 1]
             o2 = site_xpos[s, 2] - subtree_com[root, 2]
             act_len[a] = 0.0
-            for q in range(trn_i[k, TI_NDOF]):
-                j = trn_i[k, TI_DOF0 + q]
-                w0, w1, w2 = cdof[j, 0], cdof[j, 1], cdof[j, 2]
-                jp0 = cdof[j, 3] + (w1 * o2 - w2 * o1)
-                jp1 = cdof[j, 4] + (w2 * o0 - w0 * o2)
-                jp2 = cdof[j, 5] + (w0 * o1 - w1 * o0)
-                val = (jp0 * f0 + jp1 * f1 + jp2 * f2) + (w0 * t0 + w1 * t1 + w2 * t2)
-                if val != 0.0:
-                    if adr + n >= capacity:
-                        return STATUS_TRANSMISSION
-                    moment[adr + n] = val
-                    colind[adr + n] = j
-                    v += val * qvel[j]
-                    n += 1
         else:
             b = trn_i[k, TI_BODY]
             rb = trn_i[k, TI_REFBODY]
@@ -728,23 +708,32 @@ def site_transmissions(trn_i, trn_f, xquat, site_xpos, site_xmat, cdof, subtree_
             if ang > math.pi:
                 ang -= 2.0 * math.pi
             act_len[a] = (x0 * ang) * g3 + (x1 * ang) * g4 + (x2 * ang) * g5
-            w0 = site_xmat[ref, 0] * g3 + site_xmat[ref, 1] * g4 + site_xmat[ref, 2] * g5
-            w1 = site_xmat[ref, 3] * g3 + site_xmat[ref, 4] * g4 + site_xmat[ref, 5] * g5
-            w2 = site_xmat[ref, 6] * g3 + site_xmat[ref, 7] * g4 + site_xmat[ref, 8] * g5
-            for q in range(trn_i[k, TI_NDOF]):
-                j = trn_i[k, TI_DOF0 + q]
-                if j >= 0:
-                    val = cdof[j, 0] * w0 + cdof[j, 1] * w1 + cdof[j, 2] * w2
-                else:
-                    j = -j - 1
-                    val = (-cdof[j, 0]) * w0 + (-cdof[j, 1]) * w1 + (-cdof[j, 2]) * w2
-                if val != 0.0:
-                    if adr + n >= capacity:
-                        return STATUS_TRANSMISSION
-                    moment[adr + n] = val
-                    colind[adr + n] = j
-                    v += val * qvel[j]
-                    n += 1
+            # rotational gear only: no force; the moment R_ref g[3:6] on the Jacobian difference
+            f0 = f1 = f2 = o0 = o1 = o2 = 0.0
+            t0, t1, t2 = _mat_vec(site_xmat, ref, g3, g4, g5)
+        # one moment entry per chain dof: jacp . f + jacr . t (exactly 0 + jacr . t without a
+        # force; a dof of the reference site's chain enters negated, exactly as 0 - jacr_ref)
+        rowadr[a] = adr
+        n = 0
+        v = 0.0
+        for q in range(trn_i[k, TI_NDOF]):
+            j = trn_i[k, TI_DOF0 + q]
+            sg = 1.0
+            if j < 0:
+                j = -j - 1
+                sg = -1.0
+            w0, w1, w2 = cdof[j, 0], cdof[j, 1], cdof[j, 2]
+            jp0 = cdof[j, 3] + (w1 * o2 - w2 * o1)
+            jp1 = cdof[j, 4] + (w2 * o0 - w0 * o2)
+            jp2 = cdof[j, 5] + (w0 * o1 - w1 * o0)
+            val = sg * ((jp0 * f0 + jp1 * f1 + jp2 * f2) + (w0 * t0 + w1 * t1 + w2 * t2))
+            if val != 0.0:
+                if adr + n >= capacity:
+                    return STATUS_TRANSMISSION
+                moment[adr + n] = val
+                colind[adr + n] = j
+                v += val * qvel[j]
+                n += 1
         rownnz[a] = n
         act_vel[a] = v
         adr += n
