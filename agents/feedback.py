@@ -43,6 +43,7 @@ Gains: ``kp`` 1e5 N m/rad and ``ki`` 5e5 N m/(rad s), from the sweeps of docs/co
 
 from __future__ import annotations
 
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -59,13 +60,58 @@ KP_N_M_PER_RAD = 1e5
 KI_N_M_PER_RAD_S = 5e5
 
 
+@dataclass(frozen=True)
+class FlangeLock:
+    """An experiment, not part of ``feedback``: when both wheelsets of a coupled pair run at the
+    same flange on a curve, command the coupling stiffness ``factor`` x eq. 7 instead of holding
+    radial (``scripts/flange_lock_study.py``, docs/control.md section 8).
+
+    All from the lateral displacement sensors and the speed, per pair, on curves only
+    (tangent track resets it):
+
+    * **lock**: both wheelsets beyond ``on_m`` [m] from the track centre on the same side for
+      ``hold_s`` [s], at a speed <= ``max_speed_m_s`` [m/s];
+    * **hard-stop test** while locked: a wheelset moving ``out_m`` [m] further out than where it
+      was at the lock was not at its flange (the flange is a stop, a tread position is not; the
+      hidden gauge moves the flange by +-1.5 mm, so ``on_m`` alone cannot tell them apart):
+      the pair reverts to the radial PI for the rest of the curve;
+    * **unlock**: both wheelsets within ``off_m`` [m] of the centre (on the lock's side) for
+      ``off_s`` [s]: the pair has left its flange (back to the radial PI, may lock again).
+
+    In torque mode the factor is emulated over the eq.-(7) spring, tau = -(factor - 1) k7 dpsi.
+    A factor above 1 is a stiffness the actuator cannot emulate at the env's 50 Hz with its lag
+    (10-35 ms): the relative-yaw loop goes unstable, oscillations of a few steps' period that
+    grow toward the torque limit (section 8 measures them). In stiffness mode the factor is the
+    commanded stiffness itself.
+    """
+
+    factor: float = 3.0
+    on_m: float = 0.0045
+    hold_s: float = 1.0
+    max_speed_m_s: float = 13.9
+    out_m: float = 0.0015
+    off_m: float = 0.003
+    off_s: float = 1.0
+
+    def __post_init__(self):
+        checks = {"factor": (0.0, 3.0), "on_m": (0.001, 0.02), "hold_s": (0.0, 10.0), "max_speed_m_s": (0.0, 100.0),
+                  "out_m": (0.0, 0.005), "off_m": (0.0, 0.02), "off_s": (0.0, 30.0)}
+        for k, (lo, hi) in checks.items():
+            v = getattr(self, k)
+            if not (lo <= float(v) <= hi):
+                raise ValueError(f"FlangeLock.{k} must be in [{lo:g}, {hi:g}], got {v!r}")
+
+
+RADIAL, LOCKED, BLOCKED = 0, 1, 2  # FlangeLock states per pair
+
+
 class FeedbackLaw:
     """The control law on physical quantities (one instance per episode: it holds the integral)."""
 
     def __init__(self, b_m: np.ndarray, k7_N_m_per_rad: np.ndarray, dt_s: float, kp: float = KP_N_M_PER_RAD,
                  ki: float = KI_N_M_PER_RAD_S, schedule=SCHEDULE, tangent_curvature: float = TANGENT_CURVATURE,
                  flange_gate_m: float | None = None, gate_on_s: float = 0.5, gate_off_s: float = 2.0,
-                 offset_rad: float = 0.0):
+                 offset_rad: float = 0.0, lock: FlangeLock | None = None):
         self.b = np.asarray(b_m, dtype=float)
         self.k7 = np.asarray(k7_N_m_per_rad, dtype=float)
         self.dt = float(dt_s)
@@ -83,6 +129,40 @@ class FeedbackLaw:
         # setpoint offset [rad]: the PI holds the relative yaw at radial + offset x sign(kappa)
         # (0: radial; scripts/setpoint_study.py tries others)
         self.offset = float(offset_rad)
+        self.lock = lock
+        n = len(self.b)
+        self.state = np.full(n, RADIAL)
+        self.timer = np.zeros(n)  # how long both wheelsets have been beyond on_m on one side (RADIAL) [s]
+        self.free_timer = np.zeros(n)  # how long both have been within off_m (LOCKED) [s]
+        self.side = np.zeros(n)  # +1 / -1: the side of the lock (+ left)
+        self.at_lock = np.zeros((n, 2))  # both wheelsets' displacements toward that side at the lock [m]
+
+    def _update_lock(self, y_pair: np.ndarray, curve: np.ndarray, speed: float) -> np.ndarray:
+        """Advance the FlangeLock state of every pair by one step; True where a pair is locked."""
+        L, dt = self.lock, self.dt
+        y = np.asarray(y_pair, dtype=float)  # (pairs, 2) [m], + left
+        side_now = np.sign(y[:, 0])
+        same = np.all(np.abs(y) > L.on_m, axis=1) & (side_now == np.sign(y[:, 1])) & (speed <= L.max_speed_m_s)
+        radial = self.state == RADIAL
+        self.timer = np.where(radial & same, self.timer + dt, 0.0)  # the hold
+        lock_now = radial & (self.timer >= L.hold_s)
+        self.side = np.where(lock_now, side_now, self.side)
+        self.at_lock = np.where(lock_now[:, None], side_now[:, None] * y, self.at_lock)
+        self.free_timer = np.where(lock_now, 0.0, self.free_timer)
+        self.state = np.where(lock_now, LOCKED, self.state)
+        # the locked pairs (from the step after the lock on)
+        s = self.side[:, None] * y
+        locked = (self.state == LOCKED) & ~lock_now
+        not_a_stop = np.any(s > self.at_lock + L.out_m, axis=1)
+        self.state = np.where(locked & not_a_stop, BLOCKED, self.state)
+        free = np.all(s < L.off_m, axis=1)
+        self.free_timer = np.where(locked & free, self.free_timer + dt, 0.0)
+        left = (self.state == LOCKED) & (self.free_timer >= L.off_s)
+        self.state = np.where(left, RADIAL, self.state)
+        # tangent track resets every pair
+        self.state = np.where(curve, self.state, RADIAL)
+        self.timer = np.where(curve, self.timer, 0.0)
+        return self.state == LOCKED
 
     def factor(self, kappa: np.ndarray, cant: np.ndarray, speed: float) -> np.ndarray:
         """Scheduled k_psi / k_psi(eq. 7) per pair (1 on tangent track)."""
@@ -90,31 +170,40 @@ class FeedbackLaw:
         f = np.interp(d, self.nodes[:, 0], self.nodes[:, 1])
         return np.where(np.abs(kappa) < self.tangent_curvature, 1.0, f)
 
-    def _pi(self, dpsi, kappa, cant, speed, y_inner=None):
+    def _pi(self, dpsi, kappa, cant, speed, y_pair=None):
         f = self.factor(kappa, cant, speed)
-        if self.flange_gate is not None and y_inner is not None:
+        if self.flange_gate is not None and y_pair is not None:
             # soften only while the pair runs on (or at) its inner flange: a state s per pair
             # rises over gate_on_s while a wheelset's inward displacement exceeds the gate and
             # falls over gate_off_s otherwise; the schedule acts in proportion to s
-            on = np.asarray(y_inner) > self.flange_gate
+            y_inner = np.max(np.asarray(y_pair) * np.sign(kappa)[:, None], axis=1)  # + toward the inner rail
+            on = y_inner > self.flange_gate
             step = np.where(on, self.dt / self.gate_on_s, -self.dt / self.gate_off_s)
             self.soft = np.clip(self.soft + step, 0.0, 1.0)
             f = 1.0 - self.soft * (1.0 - f)
         e = dpsi - 2.0 * self.b * kappa
         if self.offset != 0.0:
             e = e - self.offset * np.sign(kappa)
-        w = np.where(np.abs(kappa) < self.tangent_curvature, 0.0, np.clip((f - 0.5) / 0.5, 0.0, 1.0))
+        curve = np.abs(kappa) >= self.tangent_curvature
+        w = np.where(curve, np.clip((f - 0.5) / 0.5, 0.0, 1.0), 0.0)
+        if self.lock is not None:
+            if y_pair is None:
+                raise ValueError("a FeedbackLaw with a FlangeLock needs y_pair, the lateral displacements (pairs, 2) [m]")
+            locked = self._update_lock(y_pair, curve, speed)
+            f = np.where(locked, self.lock.factor, f)
+            w = np.where(locked, 0.0, w)  # locked: the factor's spring alone, the PI off (and reset)
         self.integral = np.where(w > 0.0, self.integral + e * self.dt, 0.0)
         return f, w, -self.kp * e - self.ki * self.integral
 
-    def torque(self, dpsi, kappa, cant, speed, y_inner=None) -> np.ndarray:
-        """Actuator torque [N m] per pair, over the eq.-(7) spring."""
-        f, w, tau_pi = self._pi(dpsi, kappa, cant, speed, y_inner)
+    def torque(self, dpsi, kappa, cant, speed, y_pair=None) -> np.ndarray:
+        """Actuator torque [N m] per pair, over the eq.-(7) spring; ``y_pair``: the lateral
+        displacement sensors of each pair's two wheelsets (pairs, 2) [m], + left."""
+        f, w, tau_pi = self._pi(dpsi, kappa, cant, speed, y_pair)
         return -(f - 1.0) * self.k7 * dpsi + w * tau_pi
 
-    def stiffness(self, dpsi, kappa, cant, speed, y_inner=None) -> np.ndarray:
+    def stiffness(self, dpsi, kappa, cant, speed, y_pair=None) -> np.ndarray:
         """Commanded stiffness [N m/rad] per pair (no spring)."""
-        f, w, tau_pi = self._pi(dpsi, kappa, cant, speed, y_inner)
+        f, w, tau_pi = self._pi(dpsi, kappa, cant, speed, y_pair)
         radial = 2.0 * self.b * kappa
         safe = np.where(np.abs(radial) > 1e-6, radial, 1.0)
         return f * self.k7 + np.where(np.abs(radial) > 1e-6, -w * tau_pi / safe, 0.0)
@@ -128,7 +217,7 @@ class FeedbackController(Controller):
 
     def __init__(self, action_mode: str = "torque", kp: float = KP_N_M_PER_RAD, ki: float = KI_N_M_PER_RAD_S,
                  schedule=SCHEDULE, flange_gate_m: float | None = None, name: str | None = None,
-                 offset_rad: float = 0.0):
+                 offset_rad: float = 0.0, lock: FlangeLock | None = None):
         super().__init__()
         if action_mode not in ("torque", "stiffness"):
             raise ValueError(f"action_mode must be 'torque' or 'stiffness', got {action_mode!r}")
@@ -137,6 +226,9 @@ class FeedbackController(Controller):
         self.schedule = tuple((float(d), float(f)) for d, f in schedule)
         self.flange_gate_m = flange_gate_m
         self.offset_rad = float(offset_rad)
+        if lock is not None and not isinstance(lock, FlangeLock):
+            raise ValueError(f"lock must be a FlangeLock or None, got {lock!r}")
+        self.lock = lock
         self.name = name or ("feedback" if action_mode == "torque" else "feedback_stiffness")
         self.law: FeedbackLaw | None = None
 
@@ -153,7 +245,7 @@ class FeedbackController(Controller):
         couplings = u.layout.couplings
         self.law = FeedbackLaw([c.b_m for c in couplings], [c.k_psi_eq7_N_m_per_rad for c in couplings], u.dt,
                                self.gains["kp_N_m_per_rad"], self.gains["ki_N_m_per_rad_s"], self.schedule,
-                               flange_gate_m=self.flange_gate_m, offset_rad=self.offset_rad)
+                               flange_gate_m=self.flange_gate_m, offset_rad=self.offset_rad, lock=self.lock)
         st, scale = u.observation_structure, u.obs_table.scale
         self._read = {k: (st[k], scale[st[k]]) for k in ("coupling_relative_yaw", "curvature", "cant", "speed",
                                                            "lateral_displacement_sensor")}
@@ -172,13 +264,13 @@ class FeedbackController(Controller):
         cant = self._value(obs, "cant")
         speed = float(self._value(obs, "speed")[0])
         y = self._value(obs, "lateral_displacement_sensor")[self._pairs]  # (pairs, 2) [m], + left
-        y_inner = np.max(y * np.sign(kappa)[:, None], axis=1)  # toward the inner rail (+ left on a left curve)
         if self.action_mode == "torque":
-            cmd = self.law.torque(dpsi, kappa, cant, speed, y_inner)
+            cmd = self.law.torque(dpsi, kappa, cant, speed, y)
         else:
-            cmd = self.law.stiffness(dpsi, kappa, cant, speed, y_inner)
+            cmd = self.law.stiffness(dpsi, kappa, cant, speed, y)
         return self._action_type.from_physical(cmd)
 
     def describe(self):
         return {**super().describe(), "action_mode": self.action_mode, "gains": dict(self.gains),
-                "schedule": self.schedule, "offset_rad": self.offset_rad}
+                "schedule": self.schedule, "offset_rad": self.offset_rad,
+                "flange_lock": None if self.lock is None else asdict(self.lock)}

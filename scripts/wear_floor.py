@@ -9,7 +9,11 @@ From an irw-eval results JSON of the envelope suite (the main job's
    the project has, per scenario with hindsight;
 2. the share of eq. (7)'s wear on scenarios where even that best run has flange contact on
    at least half of the samples (``flange_contact_share`` >= 0.5): common-mode flange running;
-3. ``--probe N``: on the N curves with the largest eq.-(7) wear, constant coupling torques of
+3. where passive_best's gain is: the curves on which, in a coupled pair whose two wheelsets
+   both wear more than 500 N under eq. (7), passive_best leaves one of them with at most a
+   third of the smaller of the two (one wheelset of the pair off the flange both run at), and
+   the share of passive_best's total gain over eq. (7) on those curves;
+4. ``--probe N``: on the N curves with the largest eq.-(7) wear, constant coupling torques of
    -10, -5, +5, +10 kN m on every coupling over the eq.-(7) spring (the coupling's whole
    differential authority, either sign), beside eq. (7): if no torque lowers the wear much,
    the coupling has no handle on it.
@@ -26,6 +30,29 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 TORQUES_NM = (-10e3, -5e3, 5e3, 10e3)
+
+
+def released_pairs(eq7_wear, other_wear, pairs, floor_N: float = 500.0, share: float = 1 / 3) -> int:
+    """How many coupled pairs (IRW wheelset index pairs) have both wheelsets above ``floor_N``
+    of mean wear number under eq. (7) [N] and one wheelset at most ``share`` x the smaller of
+    the two under the other controller."""
+    n = 0
+    for a, b in pairs:
+        ref = min(eq7_wear[a], eq7_wear[b])
+        if ref > floor_N and min(other_wear[a], other_wear[b]) <= share * ref:
+            n += 1
+    return n
+
+
+def _irw_pairs(vehicle: str) -> list[tuple[int, int]]:
+    import gymnasium as gym
+
+    import irw_gym  # noqa: F401
+
+    env = gym.make("irw_gym/CoupledBogie-v0", vehicle=vehicle)
+    pairs = [tuple(int(i) for i in p) for p in env.unwrapped.layout.coupling_irw_pairs]
+    env.close()
+    return pairs
 
 
 def _constant_torque(torque_Nm: float):
@@ -89,6 +116,37 @@ def main(argv=None) -> int:
 
     print("best controller per scenario: " + ", ".join(f"{c} {k}" for c, k in Counter(b[1] for b in best.values())
                                                                    .most_common()))
+    with_pb = [n for n in names if "passive_best" in by[n]]
+    if with_pb:
+        irw = {n: {c: [w["wear_number_mean_N"] for w in by[n][c]["wheelsets"] if w["irw"]]
+                   for c in ("coupled_eq7", "passive_best")} for n in with_pb}
+        pairs = _irw_pairs(by[with_pb[0]]["coupled_eq7"]["vehicle"])
+        rel = {n: released_pairs(irw[n]["coupled_eq7"], irw[n]["passive_best"], pairs) for n in with_pb}
+        gain = {n: eq7[n] - by[n]["passive_best"]["totals"]["wear_number_total_N"] for n in with_pb}
+        freed = [n for n in with_pb if rel[n] > 0]
+        print(f"passive_best: gain over eq. 7 {sum(gain.values()):.0f} N on {len(with_pb)} curves; one wheelset of a "
+              f"pair off the flange (<= 1/3 of eq. 7's wear, both > 500 N under eq. 7) on {len(freed)} curves "
+              f"({sum(rel[n] for n in freed)} pairs), carrying {sum(gain[n] for n in freed):.0f} N = "
+              f"{sum(gain[n] for n in freed) / sum(gain.values()):.1%} of the gain: "
+              + ", ".join(f"{n} ({rel[n]})" for n in sorted(freed, key=lambda n: -gain[n])))
+        if freed:
+            k7 = by[freed[0]]["coupled_eq7"]["controller_info"].get("k_psi_N_m_per_rad")
+            print("\nper IRW wheelset, front to back: mean wear number [N] and, on the circular curve, steady lateral "
+                  "displacement [mm] / attack angle [mrad]\n")
+            print("| scenario | eq. 7 [N] | passive_best [N] | its k_psi / eq. 7 | eq. 7 y / alpha | passive_best y / alpha |")
+            print("|---|---|---|---|---|---|")
+
+            def steady(r):
+                return ", ".join(f"{w['steady_lateral_displacement_m'] * 1e3:+.1f} / {w['steady_attack_angle_rad'] * 1e3:+.1f}"
+                                 if w["steady_lateral_displacement_m"] is not None else "-"
+                                 for w in r["wheelsets"] if w["irw"])
+
+            for n in sorted(freed, key=lambda n: -gain[n]):
+                kp = by[n]["passive_best"]["controller_info"].get("k_psi_N_m_per_rad")
+                f = f"{kp / k7:.2f}" if kp is not None and k7 else "-"
+                print(f"| {n} | " + " / ".join(f"{w:.0f}" for w in irw[n]["coupled_eq7"]) + " | "
+                      + " / ".join(f"{w:.0f}" for w in irw[n]["passive_best"])
+                      + f" | {f} | {steady(by[n]['coupled_eq7'])} | {steady(by[n]['passive_best'])} |")
     if args.probe > 0:
         worst = sorted(names, key=lambda n: -eq7[n])[:args.probe]
         jobs = [(by[n]["coupled_eq7"]["scenario_fields"] | {"name": n}, t) for n in worst for t in TORQUES_NM]

@@ -118,3 +118,97 @@ def test_schedule_fit_picks_the_factor_that_wins_around_each_node():
     assert np.all(table[:, np.abs(dn) <= 0.1] == 1.0)
     r = fs.study(f, x[:200], w[:200], fs.losses(f, w[:200]), (8 / 3.6, 0.1))
     assert r["loo"].sum() < 0.5 * w[:200, 1].sum()  # out of sample it keeps most of the gain
+
+
+# --- the flange lock of `feedback` (agents/feedback.py FlangeLock, docs/control.md section 8) ---
+
+K7 = 4.335e5
+CURVE = np.array([-1 / 200.0, -1 / 200.0])  # both pairs in a right-hand curve
+DPSI = 2 * 0.9 * CURVE  # radial relative yaw: the PI has nothing to do
+
+
+def _law(**lock):
+    from agents.feedback import FlangeLock
+
+    return FeedbackLaw(b_m=[0.9, 0.9], k7_N_m_per_rad=[K7, K7], dt_s=0.02, lock=FlangeLock(**lock))
+
+
+def _steps(law, y, n, kappa=CURVE, speed=11.0):
+    """n steps with both pairs' wheelsets at y (pairs, 2) [m]; the torque of the last."""
+    for _ in range(n):
+        tau = law.torque(DPSI, kappa, np.zeros(2), speed, np.asarray(y, dtype=float))
+    return tau
+
+
+def test_flange_lock_stiffens_a_pair_at_one_flange_after_the_hold():
+    """Pair I at the left flange (both wheelsets +6 mm), pair II on the tread: after hold_s (1 s =
+    50 steps) pair I gets factor x eq. 7 (the torque -(f - 1) k7 dpsi over the spring, PI off),
+    pair II stays radial (torque 0 at the radial yaw)."""
+    from agents.feedback import LOCKED, RADIAL
+
+    law = _law()
+    y = [[0.006, 0.006], [0.001, -0.001]]
+    tau = _steps(law, y, 49)
+    assert np.all(tau == 0.0) and np.all(law.state == RADIAL)
+    tau = _steps(law, y, 2)
+    assert law.state.tolist() == [LOCKED, RADIAL]
+    np.testing.assert_allclose(tau[0], -(3.0 - 1.0) * K7 * DPSI[0])
+    assert tau[1] == 0.0
+    # both wheelsets at the flange but on opposite sides, or above the speed limit: no lock
+    law2, law3 = _law(), _law(max_speed_m_s=10.0)
+    _steps(law2, [[0.006, -0.006], [0.006, -0.006]], 100)
+    _steps(law3, [[0.006, 0.006], [0.006, 0.006]], 100, speed=11.0)
+    assert np.all(law2.state == RADIAL) and np.all(law3.state == RADIAL)
+
+
+def test_flange_lock_hard_stop_test_reverts_it_for_the_curve_and_tangent_resets_it():
+    from agents.feedback import BLOCKED, LOCKED, RADIAL
+
+    # a wheelset moving further out than at the lock (by more than out_m, 1.5 mm) was not at a
+    # stop (its flange) but on its tread: the pair reverts to the radial PI for the curve
+    law = _law()
+    _steps(law, [[0.005, 0.005], [0.006, 0.006]], 51)
+    assert np.all(law.state == LOCKED)
+    tau = _steps(law, [[0.005, 0.0064], [0.0065, 0.0074]], 1)  # 1.4 / 2 mm (pair I) and 0.5 / 1.4 mm out
+    assert law.state.tolist() == [LOCKED, LOCKED]
+    tau = _steps(law, [[0.005, 0.0066], [0.0065, 0.0074]], 1)  # pair I's rear 1.6 mm further out
+    assert law.state.tolist() == [BLOCKED, LOCKED]
+    assert tau[0] == 0.0 and tau[1] == pytest.approx(-2.0 * K7 * DPSI[1])  # radial PI at the radial yaw; locked
+    _steps(law, [[0.006, 0.006], [0.006, 0.006]], 200)  # blocked for the rest of the curve
+    assert law.state.tolist() == [BLOCKED, LOCKED]
+    _steps(law, [[0.006, 0.006], [0.006, 0.006]], 1, kappa=np.zeros(2))  # tangent track resets both
+    assert np.all(law.state == RADIAL)
+    # unlock: both within off_m (3 mm) for off_s (1 s), then the hold starts again
+    law = _law()
+    _steps(law, [[0.006, 0.006], [0.006, 0.006]], 51)
+    _steps(law, [[0.002, -0.004], [0.006, -0.004]], 49)  # pair I: both off the left flange
+    assert law.state.tolist() == [LOCKED, LOCKED]
+    _steps(law, [[0.002, 0.001], [0.006, -0.004]], 51)
+    assert law.state.tolist() == [RADIAL, LOCKED]
+
+
+def test_flange_lock_rejects_values_out_of_range_and_needs_the_displacements():
+    from agents.feedback import FlangeLock
+
+    with pytest.raises(ValueError, match=r"FlangeLock.factor must be in \[0, 3\]"):
+        FlangeLock(factor=4.0)
+    with pytest.raises(ValueError, match="FlangeLock.on_m"):
+        FlangeLock(on_m=0.0)
+    with pytest.raises(ValueError, match="needs y_pair"):
+        _law().torque(DPSI, CURVE, np.zeros(2), 11.0)
+    with pytest.raises(ValueError, match="lock must be a FlangeLock or None"):
+        FeedbackController(lock={"factor": 3.0})
+
+
+def test_release_count_and_actuator_activity_of_the_flange_studies():
+    """scripts/wear_floor.py counts a pair as freed where one wheelset keeps at most a third of the
+    smaller eq.-(7) wear of both (both above 500 N); scripts/flange_lock_study.py's actuator
+    measures: a square wave between +-limit gives a step change of 2 x limit and every sample at
+    the limit, a constant torque below it neither."""
+    wf, fl = load_script("wear_floor"), load_script("flange_lock_study")
+    eq7 = [3000.0, 2700.0, 3000.0, 400.0]
+    assert wf.released_pairs(eq7, [90.0, 2800.0, 2900.0, 50.0], [(0, 1), (2, 3)]) == 1  # pair II: eq. 7 below 500 N
+    assert wf.released_pairs(eq7, [901.0, 2800.0, 1000.0, 1000.0], [(0, 1), (2, 3)]) == 0  # 901 > 2700 / 3
+    square = 15e3 * np.array([[1.0, -1.0], [-1.0, 1.0]] * 10)
+    np.testing.assert_allclose(fl.actuator_activity(square, 15e3), (30e3, 1.0))
+    assert fl.actuator_activity(np.full((20, 2), 5e3), 15e3) == (0.0, 0.0)

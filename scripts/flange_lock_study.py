@@ -1,0 +1,143 @@
+#!/usr/bin/env python
+"""Can a sensor-only controller free one wheelset of a pair that runs at one flange?
+
+passive_best's largest gains are curves where one wheelset of each coupled pair leaves the
+flange both run at under eq. (7) (``scripts/wear_floor.py``, docs/control.md section 8). The
+:class:`agents.feedback.FlangeLock` experiment switches a pair, once both of its wheelsets have
+run beyond 4.5 mm on the same side for 1 s (at <= 50 km/h), from the radial PI to a stiffness
+``factor`` x eq. 7. On the curves of ``--draws`` draws from the training sampler (generator
+seed ``--seed``: neither the envelope suite nor the validation scenarios) this runs eq. 7,
+``feedback`` and ``feedback_stiffness`` and the lock in torque mode (the stiffness emulated
+over the eq.-(7) spring) and in stiffness mode (commanded), and prints per controller the
+total IRW wear, the scenarios lost to eq. 7 by the benchmark's rule (``TARGET_RULES``) and two
+measures of the actuator: the RMS of the torque's change from one 50 Hz step to the next and
+the share of steps at the torque limit (a limit cycle shows in both). ``--figure PNG``: the
+time histories (irw-eval's scenario figure) of eq. 7, ``feedback`` and both 3x locks on the
+curve where the torque-mode lock removes the most wear [N] against eq. 7.
+
+    python scripts/flange_lock_study.py [--draws 64] [--seed 4242] [--workers 2] [--figure PNG]
+"""
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import sys
+from concurrent.futures import ProcessPoolExecutor, as_completed
+
+import numpy as np
+
+# label: (action mode, FlangeLock factor or None for the plain law); eq. 7 runs as well
+CONTROLLERS = {
+    "feedback": ("torque", None),
+    "feedback+lock 3x (torque)": ("torque", 3.0),
+    "feedback_stiffness": ("stiffness", None),
+    "feedback_stiffness+lock 3x": ("stiffness", 3.0),
+    "feedback_stiffness+lock 0.5x": ("stiffness", 0.5),
+    "feedback_stiffness+lock 0x": ("stiffness", 0.0),
+}
+
+
+def actuator_activity(torque_Nm: np.ndarray, limit_Nm: float) -> tuple[float, float]:
+    """(RMS of the step-to-step change [N m], share of samples within 1 % of the limit) of a
+    (steps, couplings) torque history."""
+    tau = np.asarray(torque_Nm, dtype=float)
+    if tau.shape[0] < 2:
+        return 0.0, 0.0
+    return float(np.sqrt(np.mean(np.diff(tau, axis=0) ** 2))), float(np.mean(np.abs(tau) >= 0.99 * limit_Nm))
+
+
+def _controller(label: str):
+    from agents.feedback import FeedbackController, FlangeLock
+
+    if label == "coupled_eq7":
+        return label
+    mode, factor = CONTROLLERS[label]
+    return FeedbackController(mode, lock=None if factor is None else FlangeLock(factor=factor), name=label)
+
+
+def _run(job):
+    from agents.evaluate import evaluate_one
+    from irw_gym.physics.params import VehicleParams
+
+    scenario, label, keep = job
+    r = evaluate_one(scenario, _controller(label), record=True)
+    h = r["_history"] if keep else r.pop("_history")
+    r["activity"] = actuator_activity(h["actuator_torque"], VehicleParams().coupling.torque_limit_Nm)
+    return r
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--draws", type=int, default=64, help="draws from the training sampler (tangents skipped)")
+    ap.add_argument("--seed", type=int, default=4242, help="generator seed of the draws")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--figure", default=None, help="PNG of the time histories on the curve where the torque lock removes the most wear")
+    args = ap.parse_args(argv)
+    if not (1 <= args.draws <= 10000):
+        ap.error(f"--draws must be in [1, 10000], got {args.draws}")
+    if not (1 <= args.workers <= 64):
+        ap.error(f"--workers must be in [1, 64], got {args.workers}")
+    from agents.evaluate import TARGET_RULES, target_losses
+    from irw_gym.envs.envelope import default_envelope
+
+    rng = np.random.default_rng(args.seed)
+    env = default_envelope()
+    curves = [s for s in (env.sample(rng).replace(name=f"lock{args.seed}_{i:03d}") for i in range(args.draws))
+              if s.track != "tangent"]
+    if not curves:
+        print(f"flange_lock_study: error: no curve among the {args.draws} draws; give more --draws", file=sys.stderr)
+        return 2
+    labels = ["coupled_eq7", *CONTROLLERS]
+    jobs = [(sc, c, False) for c in labels for sc in curves]
+    print(f"{len(curves)} curves of {args.draws} draws (seed {args.seed}) x {len(labels)} controllers = "
+          f"{len(jobs)} runs on {args.workers} workers", flush=True)
+    results = []
+    with ProcessPoolExecutor(args.workers, mp_context=mp.get_context("spawn")) as pool:
+        futures = [pool.submit(_run, job) for job in jobs]
+        for k, fut in enumerate(as_completed(futures), start=1):
+            results.append(fut.result())
+            if k % max(1, len(jobs) // 20) == 0 or k == len(jobs):
+                print(f"  {k}/{len(jobs)} runs", flush=True)
+    losses = target_losses(results)
+    by = {c: {r["scenario"]: r for r in results if r["controller"] == c} for c in labels}
+    eq7 = sum(r["totals"]["wear_number_total_N"] for r in by["coupled_eq7"].values())
+    print(f"\n{len(curves)} curves; eq. 7 total IRW wear {eq7:.0f} N; a loss: {', '.join(TARGET_RULES)} against eq. 7\n")
+    print("| controller | total IRW wear [N] | x eq. 7 | curves lost (wear / flange / (Y/Q)2m / derailment) | "
+          "actuator: RMS step change [N m], median / max over the curves | steps at the torque limit |")
+    print("|---|---|---|---|---|---|")
+    for c in labels:
+        rs = by[c].values()
+        w = sum(r["totals"]["wear_number_total_N"] for r in rs)
+        if c == "coupled_eq7":
+            print(f"| {c} | {w:.0f} | 1.000 | - | - | - |")
+            continue
+        lc = losses.get(c, {})
+        anyl = sorted(set().union(*lc.values())) if lc else []
+        per = " / ".join(str(len(lc.get(k, []))) for k in ("wear", "flange", "Y/Q", "derailment"))
+        act = np.array([r["activity"] for r in rs])
+        print(f"| {c} | {w:.0f} | {w / eq7:.3f} | {len(anyl)} ({per}) | {np.median(act[:, 0]):.0f} / {act[:, 0].max():.0f} "
+              f"| {act[:, 1].mean():.1%} |")
+    if args.figure:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from agents.evaluate import scenario_figure
+
+        lock = "feedback+lock 3x (torque)"
+        name = max(by[lock], key=lambda n: by["coupled_eq7"][n]["totals"]["wear_number_total_N"]
+                   - by[lock][n]["totals"]["wear_number_total_N"])
+        sc = next(s for s in curves if s.name == name)
+        shown = ["coupled_eq7", "feedback", lock, "feedback_stiffness+lock 3x"]
+        with ProcessPoolExecutor(args.workers, mp_context=mp.get_context("spawn")) as pool:
+            rs = list(pool.map(_run, [(sc, c, True) for c in shown]))
+        colors = dict(zip(shown, ("tab:blue", "tab:green", "tab:red", "tab:purple")))
+        fig = scenario_figure(f"{name} (R {sc.radius_m:.0f} m, {sc.speed_kmh:.1f} km/h, cant {sc.cant_mm:.0f} mm)",
+                              rs, colors)
+        fig.savefig(args.figure, dpi=110)
+        print(f"\nfigure: {args.figure} ({name}; " + ", ".join(
+            f"{r['controller']} {r['totals']['wear_number_total_N']:.0f} N" for r in rs) + ")")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
