@@ -47,17 +47,20 @@ layout):
   and ``wear_number_integral_left_J`` / ``_right_J``, and ``max_track_shift_force_N``: max of
   the 2 m sliding mean of the wheelset's track-shift force Sum Y = Y_left - Y_right (EN 14363);
 * per coupled bogie (``actuators``, ``coupled_bogie`` I, II, ...): RMS and peak actuator
-  torque [N m] and energy [J] = sum |tau x relative yaw rate| dt;
+  torque [N m], energy [J] = sum |tau x relative yaw rate| dt and ``rms_step_change_Nm``, the
+  RMS of the torque's change from one control step to the next [N m] (a limit cycle of the
+  actuator loop shows there: docs/control.md, section 8);
 * ``totals``: ``wear_number_total_N`` (sum over the IRW wheelsets of ``wear_number_mean_N``,
   i.e. over the IRW wheels), ``wear_number_integral_total_J``, ``max_Y_over_Q``,
   ``max_Y_over_Q_2m``, ``max_track_shift_force_N``, ``flange_contact_share`` (mean over the IRW wheelsets),
   ``max_abs_attack_angle_rad``, ``steady_abs_attack_angle_rad`` (mean), ``restoring_distance_m``
   (mean over the IRW wheelsets; the travelled distance where one never restores),
-  ``actuator_rms_torque_Nm``, ``actuator_peak_torque_Nm``, ``actuator_energy_J``, ``derailed``,
-  ``diverged``, ``derailment_distance_m`` (distance travelled when the run derailed or
-  diverged, else null) and ``score``. A derailment is a result, not an error: the metrics
-  cover the run up to it, with ``null`` for what it did not reach (e.g. the curve body's
-  mean wear), and the score adds the derailment penalty.
+  ``actuator_rms_torque_Nm``, ``actuator_peak_torque_Nm``, ``actuator_energy_J``,
+  ``actuator_rms_step_change_Nm`` (over every coupling and step), ``derailed``, ``diverged``,
+  ``derailment_distance_m`` (distance travelled when the run derailed or diverged, else null)
+  and ``score``. A derailment is a result, not an error: the metrics cover the run up to it,
+  with ``null`` for what it did not reach (e.g. the curve body's mean wear), and the score
+  adds the derailment penalty.
 
 Composite score (lower is better; weights in ``SCORE_WEIGHTS``)::
 
@@ -323,6 +326,7 @@ def compute_metrics(h: dict, track, scenario, names, irw_flags, dt: float, derai
             "rms_torque_Nm": metrics.actuator_rms(tau[:, c]) if tau.size else 0.0,
             "peak_torque_Nm": float(np.max(np.abs(tau[:, c]))) if tau.size else 0.0,
             "energy_J": metrics.actuator_energy(tau[:, c], rate[:, c], dt) if tau.size else 0.0,
+            "rms_step_change_Nm": metrics.actuator_rms(np.diff(tau[:, c])) if tau.shape[0] > 1 else 0.0,  # [N m]
         })
     dists = [float(h["s"][-1, k] - h["s"][0, k]) for k in irw] if n else [0.0] * len(irw)
     rds = [w["restoring_distance_m"] for w in wheelsets]
@@ -342,6 +346,7 @@ def compute_metrics(h: dict, track, scenario, names, irw_flags, dt: float, derai
         "actuator_rms_torque_Nm": float(np.sqrt(np.mean(tau**2))) if tau.size else 0.0,
         "actuator_peak_torque_Nm": float(np.max(np.abs(tau))) if tau.size else 0.0,
         "actuator_energy_J": float(sum(a["energy_J"] for a in actuators)),
+        "actuator_rms_step_change_Nm": float(np.sqrt(np.mean(np.diff(tau, axis=0) ** 2))) if tau.size and tau.shape[0] > 1 else 0.0,
         "derailed": bool(derailed),
         "diverged": bool(diverged),
         "derailment_distance_m": (max(dists) if dists else 0.0) if derailed else None,
@@ -716,7 +721,7 @@ def target_table(results: list[dict], controllers: list[str], reference: str = "
 CSV_TOTAL_KEYS = ("wear_number_total_N", "wear_number_integral_total_J", "max_Y_over_Q", "max_Y_over_Q_2m",
                   "max_track_shift_force_N",
                   "flange_contact_share", "restoring_distance_m", "actuator_rms_torque_Nm", "actuator_peak_torque_Nm",
-                  "actuator_energy_J", "derailed", "derailment_distance_m", "score")
+                  "actuator_energy_J", "actuator_rms_step_change_Nm", "derailed", "derailment_distance_m", "score")
 
 
 def write_csv(path: Path, results: list[dict]) -> None:

@@ -9,13 +9,14 @@ run beyond 4.5 mm on the same side for 1 s (at <= 50 km/h), from the radial PI t
 seed ``--seed``: neither the envelope suite nor the validation scenarios) this runs eq. 7,
 ``feedback`` and ``feedback_stiffness`` and the lock in torque mode (the stiffness emulated
 over the eq.-(7) spring) and in stiffness mode (commanded), and prints per controller the
-total IRW wear, the scenarios lost to eq. 7 by the benchmark's rule (``TARGET_RULES``) and two
-measures of the actuator: the RMS of the torque's change from one 50 Hz step to the next and
-the share of steps at the torque limit (a limit cycle shows in both). ``--figure PNG``: the
+total IRW wear, the scenarios lost to eq. 7 by the benchmark's rule (``TARGET_RULES``) and
+irw-eval's ``actuator_rms_step_change_Nm``, the RMS of the actuator torque's change from one
+50 Hz step to the next (a limit cycle of the actuator loop shows there). ``--figure PNG``: the
 time histories (irw-eval's scenario figure) of eq. 7, ``feedback`` and both 3x locks on the
-curve where the torque-mode lock removes the most wear [N] against eq. 7.
+curve where the torque-mode lock removes the most wear [N] against eq. 7 (an existing file only
+with ``--force``).
 
-    python scripts/flange_lock_study.py [--draws 64] [--seed 4242] [--workers 2] [--figure PNG]
+    python scripts/flange_lock_study.py [--draws 64] [--seed 4242] [--workers 2] [--figure PNG [--force]]
 """
 from __future__ import annotations
 
@@ -37,15 +38,6 @@ CONTROLLERS = {
 }
 
 
-def actuator_activity(torque_Nm: np.ndarray, limit_Nm: float) -> tuple[float, float]:
-    """(RMS of the step-to-step change [N m], share of samples within 1 % of the limit) of a
-    (steps, couplings) torque history."""
-    tau = np.asarray(torque_Nm, dtype=float)
-    if tau.shape[0] < 2:
-        return 0.0, 0.0
-    return float(np.sqrt(np.mean(np.diff(tau, axis=0) ** 2))), float(np.mean(np.abs(tau) >= 0.99 * limit_Nm))
-
-
 def _controller(label: str):
     from agents.feedback import FeedbackController, FlangeLock
 
@@ -57,13 +49,9 @@ def _controller(label: str):
 
 def _run(job):
     from agents.evaluate import evaluate_one
-    from irw_gym.physics.params import VehicleParams
 
-    scenario, label, keep = job
-    r = evaluate_one(scenario, _controller(label), record=True)
-    h = r["_history"] if keep else r.pop("_history")
-    r["activity"] = actuator_activity(h["actuator_torque"], VehicleParams().coupling.torque_limit_Nm)
-    return r
+    scenario, label, record = job
+    return evaluate_one(scenario, _controller(label), record=record)
 
 
 def main(argv=None) -> int:
@@ -72,13 +60,22 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=4242, help="generator seed of the draws")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--figure", default=None, help="PNG of the time histories on the curve where the torque lock removes the most wear")
+    ap.add_argument("--force", action="store_true", help="overwrite an existing --figure")
     args = ap.parse_args(argv)
     if not (1 <= args.draws <= 10000):
         ap.error(f"--draws must be in [1, 10000], got {args.draws}")
     if not (1 <= args.workers <= 64):
         ap.error(f"--workers must be in [1, 64], got {args.workers}")
     from agents.evaluate import TARGET_RULES, target_losses
+    from irw_gym.cli.outputs import OutputError, check_output_file
     from irw_gym.envs.envelope import default_envelope
+
+    if args.figure:
+        try:
+            check_output_file(args.figure, args.force, "--figure")  # before any run
+        except OutputError as exc:
+            print(f"flange_lock_study: error: {exc}", file=sys.stderr)
+            return 2
 
     rng = np.random.default_rng(args.seed)
     env = default_envelope()
@@ -103,20 +100,19 @@ def main(argv=None) -> int:
     eq7 = sum(r["totals"]["wear_number_total_N"] for r in by["coupled_eq7"].values())
     print(f"\n{len(curves)} curves; eq. 7 total IRW wear {eq7:.0f} N; a loss: {', '.join(TARGET_RULES)} against eq. 7\n")
     print("| controller | total IRW wear [N] | x eq. 7 | curves lost (wear / flange / (Y/Q)2m / derailment) | "
-          "actuator: RMS step change [N m], median / max over the curves | steps at the torque limit |")
-    print("|---|---|---|---|---|---|")
+          "actuator: RMS step change [N m], median / max over the curves |")
+    print("|---|---|---|---|---|")
     for c in labels:
         rs = by[c].values()
         w = sum(r["totals"]["wear_number_total_N"] for r in rs)
         if c == "coupled_eq7":
-            print(f"| {c} | {w:.0f} | 1.000 | - | - | - |")
+            print(f"| {c} | {w:.0f} | 1.000 | - | - |")
             continue
         lc = losses.get(c, {})
         anyl = sorted(set().union(*lc.values())) if lc else []
         per = " / ".join(str(len(lc.get(k, []))) for k in ("wear", "flange", "Y/Q", "derailment"))
-        act = np.array([r["activity"] for r in rs])
-        print(f"| {c} | {w:.0f} | {w / eq7:.3f} | {len(anyl)} ({per}) | {np.median(act[:, 0]):.0f} / {act[:, 0].max():.0f} "
-              f"| {act[:, 1].mean():.1%} |")
+        step = np.array([r["totals"]["actuator_rms_step_change_Nm"] for r in rs])
+        print(f"| {c} | {w:.0f} | {w / eq7:.3f} | {len(anyl)} ({per}) | {np.median(step):.0f} / {step.max():.0f} |")
     if args.figure:
         import matplotlib
 

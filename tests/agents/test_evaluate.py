@@ -300,3 +300,32 @@ def test_vehicle_of_a_suite_entry(tmp_path, capsys):
     entry.write_text("vehicle: five_car\ntrack: tangent\ntangent_m: 50\n")
     assert evaluate.main(["--scenario", str(entry), "--controllers", "coupled_eq7", "--workers", "1"]) == 2
     assert "'five' with vehicle 'five_car'" in capsys.readouterr().err
+
+
+def test_actuator_step_change_shows_an_actuator_that_alternates_and_not_a_smooth_one():
+    """actuator_rms_step_change_Nm (per actuator and total): an actuator commanded to +-5 kN m
+    alternately at every control step changes by nearly 10 kN m a step (less by the actuator's
+    lag), the PI of `feedback` by tens of N m, eq. (7)'s spring (no actuator) by 0; the total is
+    the RMS over both couplings."""
+    import numpy as np
+
+    from agents.controllers import Controller
+
+    class Alternating(Controller):
+        def __init__(self):
+            super().__init__()
+            self.name, self.k = "alternating", 0
+            self.env_kwargs = {"action_mode": "torque", "coupling": "coupled_eq7", "observation_mode": "sensors"}
+
+        def _act(self, obs, deterministic):
+            self.k += 1
+            return np.full(2, 5e3 / 15e3 * (1.0 if self.k % 2 else -1.0))
+
+    runs = {c if isinstance(c, str) else c.name: evaluate.evaluate_one("paper_curve_short", c, record=False)
+            for c in ("coupled_eq7", "feedback", Alternating())}
+    step = {k: r["totals"]["actuator_rms_step_change_Nm"] for k, r in runs.items()}
+    assert step["coupled_eq7"] == 0.0
+    assert step["feedback"] < 200.0
+    assert 3e3 < step["alternating"] <= 10e3 + 1e-6
+    per = [a["rms_step_change_Nm"] for a in runs["alternating"]["actuators"]]
+    assert step["alternating"] == pytest.approx(math.sqrt((per[0] ** 2 + per[1] ** 2) / 2))

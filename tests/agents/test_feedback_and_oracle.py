@@ -200,15 +200,11 @@ def test_flange_lock_rejects_values_out_of_range_and_needs_the_displacements():
         FeedbackController(lock={"factor": 3.0})
 
 
-def test_release_count_and_actuator_activity_of_the_flange_studies():
+def test_release_count_of_wear_floor():
     """scripts/wear_floor.py counts a pair as freed where one wheelset keeps at most a third of the
-    smaller eq.-(7) wear of both (both above 500 N); scripts/flange_lock_study.py's actuator
-    measures: a square wave between +-limit gives a step change of 2 x limit and every sample at
-    the limit, a constant torque below it neither."""
-    wf, fl = load_script("wear_floor"), load_script("flange_lock_study")
+    smaller eq.-(7) wear of both (both above 500 N)."""
+    wf = load_script("wear_floor")
     eq7 = [3000.0, 2700.0, 3000.0, 400.0]
     assert wf.released_pairs(eq7, [90.0, 2800.0, 2900.0, 50.0], [(0, 1), (2, 3)]) == 1  # pair II: eq. 7 below 500 N
     assert wf.released_pairs(eq7, [901.0, 2800.0, 1000.0, 1000.0], [(0, 1), (2, 3)]) == 0  # 901 > 2700 / 3
-    square = 15e3 * np.array([[1.0, -1.0], [-1.0, 1.0]] * 10)
-    np.testing.assert_allclose(fl.actuator_activity(square, 15e3), (30e3, 1.0))
-    assert fl.actuator_activity(np.full((20, 2), 5e3), 15e3) == (0.0, 0.0)
+    assert wf.released_pairs(eq7, [3000.0, 899.0, 3000.0, 50.0], [(0, 1), (2, 3)]) == 1  # the rear one, 899 < 900
