@@ -346,7 +346,7 @@ def compute_metrics(h: dict, track, scenario, names, irw_flags, dt: float, derai
         "actuator_rms_torque_Nm": float(np.sqrt(np.mean(tau**2))) if tau.size else 0.0,
         "actuator_peak_torque_Nm": float(np.max(np.abs(tau))) if tau.size else 0.0,
         "actuator_energy_J": float(sum(a["energy_J"] for a in actuators)),
-        "actuator_rms_step_change_Nm": float(np.sqrt(np.mean(np.diff(tau, axis=0) ** 2))) if tau.size and tau.shape[0] > 1 else 0.0,
+        "actuator_rms_step_change_Nm": metrics.actuator_rms(np.diff(tau, axis=0)) if tau.size and tau.shape[0] > 1 else 0.0,
         "derailed": bool(derailed),
         "diverged": bool(diverged),
         "derailment_distance_m": (max(dists) if dists else 0.0) if derailed else None,

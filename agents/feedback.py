@@ -148,7 +148,6 @@ class FeedbackLaw:
         lock_now = radial & (self.timer >= L.hold_s)
         self.side = np.where(lock_now, side_now, self.side)
         self.at_lock = np.where(lock_now[:, None], side_now[:, None] * y, self.at_lock)
-        self.free_timer = np.where(lock_now, 0.0, self.free_timer)
         self.state = np.where(lock_now, LOCKED, self.state)
         # the locked pairs (from the step after the lock on)
         s = self.side[:, None] * y

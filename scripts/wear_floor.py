@@ -44,17 +44,6 @@ def released_pairs(eq7_wear, other_wear, pairs, floor_N: float = 500.0, share: f
     return n
 
 
-def _irw_pairs(vehicle: str) -> list[tuple[int, int]]:
-    import gymnasium as gym
-
-    import irw_gym  # noqa: F401
-
-    env = gym.make("irw_gym/CoupledBogie-v0", vehicle=vehicle)
-    pairs = [tuple(int(i) for i in p) for p in env.unwrapped.layout.coupling_irw_pairs]
-    env.close()
-    return pairs
-
-
 def _constant_torque(torque_Nm: float):
     from agents.controllers import Controller
 
@@ -120,7 +109,9 @@ def main(argv=None) -> int:
     if with_pb:
         irw = {n: {c: [w["wear_number_mean_N"] for w in by[n][c]["wheelsets"] if w["irw"]]
                    for c in ("coupled_eq7", "passive_best")} for n in with_pb}
-        pairs = _irw_pairs(by[with_pb[0]]["coupled_eq7"]["vehicle"])
+        from irw_gym.physics.vehicles import vehicle_layout
+
+        pairs = vehicle_layout(by[with_pb[0]]["coupled_eq7"]["vehicle"]).coupling_irw_pairs
         rel = {n: released_pairs(irw[n]["coupled_eq7"], irw[n]["passive_best"], pairs) for n in with_pb}
         gain = {n: eq7[n] - by[n]["passive_best"]["totals"]["wear_number_total_N"] for n in with_pb}
         freed = [n for n in with_pb if rel[n] > 0]
