@@ -5,7 +5,10 @@ envelope's unit cube plus its corners (irw_gym.envs.envelope.Envelope.design), r
 readable values. Irregularity seeds come from [2^30, 2^31 - 1), disjoint from the training
 sampler's [0, 2^30).
 
-    python scripts/make_envelope_suite.py [--n 44] [--seed 2026] [--out PATH] [--force]
+    python scripts/make_envelope_suite.py [--n 44] [--seed 2026] [--no-corners] [--out PATH] [--force]
+
+Another ``--seed`` with ``--no-corners`` and an ``--out`` outside the package gives a second,
+independent draw from the same envelope (the README's held-out check).
 """
 from __future__ import annotations
 
@@ -57,6 +60,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n", type=int, default=44, help="Latin-hypercube points (the corners come on top)")
     ap.add_argument("--seed", type=int, default=2026, help="seed of the design")
+    ap.add_argument("--no-corners", action="store_true", help="the design points only")
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--force", action="store_true", help="replace the suite file")
     args = ap.parse_args(argv)
@@ -66,20 +70,23 @@ def main(argv=None) -> int:
         print(f"make_envelope_suite: error: {exc}", file=sys.stderr)
         return 2
     env = Envelope.load(ENVELOPE_FILE)
-    scenarios = env.design(args.n, args.seed)
+    scenarios = env.design(args.n, args.seed, corners=not args.no_corners)
+    corners = f" plus its {len(scenarios) - args.n} corners" if len(scenarios) > args.n else ""
     doc = {
-        "name": "envelope",
+        "name": "envelope" if args.out == OUT else args.out.stem,
         "description": (f"{args.n} scenarios of a Latin-hypercube design (seed {args.seed}) over the operating "
-                        f"envelope of irw_gym/configs/envelope.yaml plus its {len(scenarios) - args.n} corners "
+                        f"envelope of irw_gym/configs/envelope.yaml{corners} "
                         "(scripts/make_envelope_suite.py); plant deviations as vehicle_overrides, irregularity "
                         "seeds disjoint from the training sampler's."),
         "scenarios": [entry(sc) for sc in scenarios],
     }
-    header = ("# The envelope evaluation suite of irw-eval (--suite envelope). Generated, do not edit:\n"
-              f"#   python scripts/make_envelope_suite.py --n {args.n} --seed {args.seed} --force\n"
+    cmd = f"python scripts/make_envelope_suite.py --n {args.n} --seed {args.seed}" + (" --no-corners" if args.no_corners else "")
+    header = (("# The envelope evaluation suite of irw-eval (--suite envelope)." if args.out == OUT else
+               "# A draw from the operating envelope for irw-eval --suite FILE.") + " Generated, do not edit:\n"
+              f"#   {cmd}{'' if args.out == OUT else ' --out ' + str(args.out)} --force\n"
               "# Dimensions and ranges: irw_gym/configs/envelope.yaml, docs/envelope.md.\n")
     atomic_write(args.out, header + yaml.safe_dump(doc, sort_keys=False, width=120))
-    print(f"wrote {args.out} ({len(scenarios)} scenarios: {args.n} design points + {len(scenarios) - args.n} corners)")
+    print(f"wrote {args.out} ({len(scenarios)} scenarios: {args.n} design points{corners})")
     return 0
 
 

@@ -44,20 +44,22 @@ def released_pairs(eq7_wear, other_wear, pairs, floor_N: float = 500.0, share: f
     return n
 
 
-def _constant_torque(torque_Nm: float):
+def _constant_torque(torque_Nm):
+    """``torque_Nm`` [N m]: one value for every coupling, or one per coupling front to back."""
     from agents.controllers import Controller
 
+    torques = np.atleast_1d(np.asarray(torque_Nm, dtype=np.float64))
+
     class ConstantTorque(Controller):
-        """Every coupling's actuator at a fixed torque over the eq.-(7) spring (a probe, not a controller)."""
+        """Each coupling's actuator at a fixed torque over the eq.-(7) spring (a probe, not a controller)."""
 
         def __init__(self) -> None:
             super().__init__()
-            self.name = f"torque_{torque_Nm / 1e3:+g}kNm"
+            self.name = "torque_" + "_".join(f"{t / 1e3:+g}" for t in torques) + "kNm"
             self.env_kwargs = {"action_mode": "torque", "coupling": "coupled_eq7", "observation_mode": "sensors"}
 
         def _act(self, obs, deterministic):
-            u = self.env
-            return u.action_type.from_physical(np.full(self.n_couplings, torque_Nm))
+            return self.env.action_type.from_physical(np.broadcast_to(torques, (self.n_couplings,)).copy())
 
     return ConstantTorque()
 

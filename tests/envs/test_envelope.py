@@ -90,3 +90,26 @@ def test_shipped_suite_is_the_design_of_the_shipped_envelope():
         assert sc.speed_kmh == pytest.approx(s.speed_kmh, abs=0.06)
         if sc.track != "tangent":
             assert sc.radius_m == pytest.approx(s.radius_m, abs=0.06)
+
+
+def test_a_second_draw_without_corners_is_another_suite_of_the_same_envelope(tmp_path):
+    """make_envelope_suite.py --seed S --no-corners --out FILE: the design points of that seed
+    only, none of them a scenario of the shipped suite, irregularity seeds in the suite range, a file irw-eval
+    loads as a suite; it does not replace an existing file without --force."""
+    from agents.evaluate import load_suite
+    from tests.agents.conftest import load_script
+
+    out = tmp_path / "draw.yaml"
+    mk = load_script("make_envelope_suite")
+    assert mk.main(["--n", "6", "--seed", "31", "--no-corners", "--out", str(out)]) == 0
+    suite = load_suite(str(out))
+    scenarios = suite["scenarios"]
+    assert suite["name"] == "draw" and [s.name for s in scenarios] == [f"env{i:02d}" for i in range(6)]
+    design = default_envelope().design(6, 31, corners=False)
+    assert [(s.track, s.irregularity, s.seed) for s in scenarios] == [(s.track, s.irregularity, s.seed) for s in design]
+    assert [s.speed_kmh for s in scenarios] == pytest.approx([s.speed_kmh for s in design], abs=0.06)
+    shipped = [Scenario.from_dict(e).to_dict() for e in yaml.safe_load(SUITE.read_text())["scenarios"]]
+    assert not any(s.to_dict() == e for s in scenarios for e in shipped)
+    assert all(SUITE_SEEDS[0] <= s.seed < SUITE_SEEDS[1] for s in scenarios if s.irregularity != "none")
+    assert "--no-corners" in out.read_text().splitlines()[1]
+    assert mk.main(["--n", "6", "--seed", "32", "--no-corners", "--out", str(out)]) == 2
