@@ -33,6 +33,12 @@ The law, per coupled pair i (torque mode, over the eq.-(7) spring of the nominal
   more than 5 % + 20 N on 8 of them, the gated one gave 0.975 x with 4 such losses, the PI
   alone 0.987 x with none. When to soften is left to the learned residuals.
 
+* ``lock`` (:class:`FlangeLock`, default none) takes a pair out of the PI while both of its
+  wheelsets run at one flange. With ``factor=1`` the pair is left to the eq.-(7) spring alone
+  there: the registry's ``feedback_flange_passive`` / ``feedback_stiffness_flange_passive``
+  (docs/control.md section 8: at a common-mode flange the radial PI has nothing to win and
+  evens the pair's two wheelsets out at the flange).
+
 Stiffness mode (semi-active, no spring: ``coupling="single_axle"``): the same law commanded as
 a stiffness, :math:`k_i = f_i\,k_{\psi,7} + w_i (k_p e_i + k_i \int e_i)/(2 b \kappa_i)`
 (the PI torque divided by the radial relative yaw), clipped to the actuator's range.
@@ -62,9 +68,11 @@ KI_N_M_PER_RAD_S = 5e5
 
 @dataclass(frozen=True)
 class FlangeLock:
-    """An experiment, not part of ``feedback``: when both wheelsets of a coupled pair run at the
-    same flange on a curve, command the coupling stiffness ``factor`` x eq. 7 instead of holding
-    radial (``scripts/flange_lock_study.py``, docs/control.md section 8).
+    """Not part of ``feedback``: when both wheelsets of a coupled pair run at the same flange on
+    a curve, command the coupling stiffness ``factor`` x eq. 7 instead of holding radial
+    (``scripts/flange_lock_study.py``, docs/control.md section 8); ``factor=1`` (the eq.-(7)
+    spring alone there) is the registry's ``feedback_flange_passive`` and
+    ``feedback_stiffness_flange_passive``.
 
     All from the lateral displacement sensors and the speed, per pair, on curves only
     (tangent track resets it):

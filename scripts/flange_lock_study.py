@@ -8,7 +8,8 @@ run beyond 4.5 mm on the same side for 1 s (at <= 50 km/h), from the radial PI t
 ``factor`` x eq. 7. On the curves of ``--draws`` draws from the training sampler (generator
 seed ``--seed``: neither the envelope suite nor the validation scenarios) this runs eq. 7,
 ``feedback`` and ``feedback_stiffness`` and the lock in torque mode (the stiffness emulated
-over the eq.-(7) spring) and in stiffness mode (commanded), and prints per controller the
+over the eq.-(7) spring; factor 1, the spring alone, is the registry's
+``feedback_flange_passive``) and in stiffness mode (commanded), and prints per controller the
 total IRW wear, the scenarios lost to eq. 7 by the benchmark's rule (``TARGET_RULES``) and
 irw-eval's ``actuator_rms_step_change_Nm``, the RMS of the actuator torque's change from one
 50 Hz step to the next (a limit cycle of the actuator loop shows there). ``--figure PNG``: the
@@ -31,6 +32,7 @@ import numpy as np
 CONTROLLERS = {
     "feedback": ("torque", None),
     "feedback+lock 3x (torque)": ("torque", 3.0),
+    "feedback+lock 1x (torque)": ("torque", 1.0),
     "feedback_stiffness": ("stiffness", None),
     "feedback_stiffness+lock 3x": ("stiffness", 3.0),
     "feedback_stiffness+lock 0.5x": ("stiffness", 0.5),

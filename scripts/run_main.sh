@@ -12,7 +12,7 @@ cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 . .venv/bin/activate
 export MUJOCO_GL=${MUJOCO_GL:-egl}
-BASE=single_axle,two_axle,coupled_eq7,classical,feedback,feedback_stiffness
+BASE=single_axle,two_axle,coupled_eq7,classical,feedback,feedback_stiffness,feedback_flange_passive,feedback_stiffness_flange_passive
 SEEDS=$(ls agents/pretrained/seeds/*.zip | paste -sd, -)
 irw-eval --suite envelope --controllers "$BASE,passive_best,$SEEDS" --workers 2 --out results/benchmark/envelope "$@"
 irw-eval --suite default --controllers "$BASE,learned_torque,learned_stiffness" --workers 2 \

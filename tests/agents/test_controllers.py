@@ -176,7 +176,8 @@ def test_a_toy_controller_in_a_few_lines():
 def test_registry_env_kwargs_are_the_controllers():
     for name in R.controller_names():
         assert R.controller_spec(name).env_kwargs() == R.make_controller(name).env_kwargs, name
-    assert R.residual_base_names() == ["classical", "classical_stiffness", "feedback", "feedback_stiffness"]
+    assert R.residual_base_names() == ["classical", "classical_stiffness", "feedback", "feedback_stiffness",
+                                       "feedback_flange_passive", "feedback_stiffness_flange_passive"]
     with pytest.raises(ValueError, match="name"):
         R.register_controller("a,b", C.PassiveController, "bad name")
 

@@ -187,6 +187,30 @@ def test_flange_lock_hard_stop_test_reverts_it_for_the_curve_and_tangent_resets_
     assert law.state.tolist() == [RADIAL, LOCKED]
 
 
+def test_flange_passive_leaves_a_pair_at_one_flange_to_the_eq7_spring():
+    """The registry's feedback_flange_passive / feedback_stiffness_flange_passive (FlangeLock
+    factor 1): the plain PI until both wheelsets of a pair have run at one flange for the hold,
+    then that pair gets the eq.-(7) spring alone (torque 0 over the spring; commanded stiffness
+    k7) although its radial error would drive the PI; the other pair keeps the PI."""
+    from agents.feedback import LOCKED, RADIAL, FeedbackController
+
+    for name, mode in (("feedback_flange_passive", "torque"), ("feedback_stiffness_flange_passive", "stiffness")):
+        ctrl = R.make_controller(name)
+        assert isinstance(ctrl, FeedbackController) and ctrl.action_mode == mode and ctrl.lock.factor == 1.0
+    law, plain = _law(factor=1.0), FeedbackLaw(b_m=[0.9, 0.9], k7_N_m_per_rad=[K7, K7], dt_s=0.02)
+    stiff = _law(factor=1.0)
+    dpsi = DPSI + 1e-3  # 1 mrad off radial: the PI acts
+    y = np.array([[0.006, 0.006], [0.001, -0.001]])
+    for i in range(60):
+        tau, tau_plain = law.torque(dpsi, CURVE, np.zeros(2), 11.0, y), plain.torque(dpsi, CURVE, np.zeros(2), 11.0, y)
+        k = stiff.stiffness(dpsi, CURVE, np.zeros(2), 11.0, y)
+        if i < 49:
+            np.testing.assert_array_equal(tau, tau_plain)
+    assert law.state.tolist() == [LOCKED, RADIAL] and stiff.state.tolist() == [LOCKED, RADIAL]
+    assert tau[0] == 0.0 and tau_plain[0] < -100.0  # the plain PI pushes back; the locked pair does not
+    assert tau[1] != 0.0 and k[0] == K7 and k[1] != K7
+
+
 def test_flange_lock_rejects_values_out_of_range_and_needs_the_displacements():
     from agents.feedback import FlangeLock
 
