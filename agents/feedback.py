@@ -37,7 +37,9 @@ The law, per coupled pair i (torque mode, over the eq.-(7) spring of the nominal
   wheelsets run at one flange. With ``factor=1`` the pair is left to the eq.-(7) spring alone
   there: the registry's ``feedback_flange_passive`` / ``feedback_stiffness_flange_passive``
   (docs/control.md section 8: at a common-mode flange the radial PI has nothing to win and
-  evens the pair's two wheelsets out at the flange).
+  evens the pair's two wheelsets out at the flange). It also gives back eq. (7)'s knife edge:
+  where a plant's mis-tuned spring puts both wheelsets at the flange in the curve entry, it
+  locks before the PI has taken them off, and the pair runs as eq. (7) for the curve.
 
 Stiffness mode (semi-active, no spring: ``coupling="single_axle"``): the same law commanded as
 a stiffness, :math:`k_i = f_i\,k_{\psi,7} + w_i (k_p e_i + k_i \int e_i)/(2 b \kappa_i)`

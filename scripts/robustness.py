@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Robustness to the secondary longitudinal stiffness k_sx: total IRW wear against its
-deviation from the nominal vehicle, for eq. (7), passive_best, feedback and every shipped seed
-of the learned policies (agents/pretrained/seeds/, one colour per mode), on three curves (the
+deviation from the nominal vehicle, for eq. (7), passive_best, feedback, feedback_flange_passive
+and every shipped seed of the learned policies (agents/pretrained/seeds/, one colour per mode), on three curves (the
 plant changes; every controller keeps the nominal design).
 
 Writes docs/figures/robustness_ksx.png and .json (refuses to overwrite without --force):
@@ -37,7 +37,7 @@ CURVES = {
     "R 200 m, 60 mm, 40 km/h (paper)": dict(track="curve", radius_m=200.0, speed_kmh=40.0, cant_mm=60.0),
     "R 100 m, 80 mm, 30 km/h": dict(track="curve", radius_m=100.0, speed_kmh=30.0, cant_mm=80.0),
 }
-BASELINES = "coupled_eq7,passive_best,feedback"
+BASELINES = "coupled_eq7,passive_best,feedback,feedback_flange_passive"
 SEEDS = ROOT / "agents" / "pretrained" / "seeds"
 
 
