@@ -205,17 +205,14 @@ register_controller("feedback", lambda: _feedback().FeedbackController("torque")
 register_controller("feedback_stiffness", lambda: _feedback().FeedbackController("stiffness"),
                     "the same law commanded as the coupling stiffness, no passive spring (semi-active)",
                     kind="feedback", residual_base=True)
-register_controller("feedback_flange_passive",
-                    lambda: _feedback().FeedbackController("torque", lock=_feedback().FlangeLock(factor=1.0),
-                                                           name="feedback_flange_passive"),
-                    "`feedback` that leaves a pair to the eq.-(7) spring alone while both its wheelsets run at one "
-                    "flange (FlangeLock factor 1: PI off; docs/control.md section 8)",
-                    kind="feedback", residual_base=True)
-register_controller("feedback_stiffness_flange_passive",
-                    lambda: _feedback().FeedbackController("stiffness", lock=_feedback().FlangeLock(factor=1.0),
-                                                           name="feedback_stiffness_flange_passive"),
-                    "`feedback_stiffness` that commands the eq.-(7) stiffness while both wheelsets of a pair run at "
-                    "one flange", kind="feedback", residual_base=True)
+for _name, _mode, _what in (
+        ("feedback_flange_passive", "torque", "`feedback` that leaves a pair to the eq.-(7) spring alone while both "
+                                              "its wheelsets run at one flange (FlangeLock factor 1: PI off; "
+                                              "docs/control.md section 8)"),
+        ("feedback_stiffness_flange_passive", "stiffness", "`feedback_stiffness` that commands the eq.-(7) stiffness "
+                                                           "while both wheelsets of a pair run at one flange")):
+    register_controller(_name, lambda n=_name, m=_mode: _feedback().FeedbackController(
+        m, lock=_feedback().FlangeLock(factor=1.0), name=n), _what, kind="feedback", residual_base=True)
 register_controller("passive_best", lambda: _passive_best().PassiveBest(),
                     "the best constant k_psi of each scenario, searched with hindsight on its plant "
                     "(a reference for every passive design, not deployable)", kind="oracle")

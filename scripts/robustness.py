@@ -88,11 +88,10 @@ def _probe(job):
             for w in r["wheelsets"]]
 
 
-def probe(devs, workers: int) -> int:
-    """The ``--probe`` table (module docstring)."""
+def probe(study: dict, devs, workers: int) -> int:
+    """The ``--probe`` table (module docstring); ``study``: the study's ``wear_total_N``."""
     from irw_gym.physics.vehicles import vehicle_layout
 
-    study = json.loads(OUT.with_suffix(".json").read_text())["wear_total_N"]
     pairs = vehicle_layout().coupling_irw_pairs
     cases = [(c, d) for c in CURVES for d in devs]
     with ProcessPoolExecutor(workers) as pool:
@@ -140,16 +139,16 @@ def main(argv=None) -> int:
                     help="k_sx deviations [%%] at which to probe constant torques instead (module docstring)")
     args = ap.parse_args(argv)
     if args.probe is not None:
-        study = json.loads(OUT.with_suffix(".json").read_text())["deviations_percent"]
+        study = json.loads(OUT.with_suffix(".json").read_text())
         try:
             devs = [int(x) for x in args.probe.split(",")]
         except ValueError:
             devs = None
-        if not devs or any(d not in study for d in devs):
+        if not devs or any(d not in study["deviations_percent"] for d in devs):
             print(f"robustness: error: --probe must be a comma-separated list of the study's deviations "
-                  f"{study} [%], got {args.probe!r}", file=sys.stderr)
+                  f"{study['deviations_percent']} [%], got {args.probe!r}", file=sys.stderr)
             return 2
-        return probe(devs, args.workers)
+        return probe(study["wear_total_N"], devs, args.workers)
     from irw_gym.cli.outputs import OutputError, atomic_path, check_output_file, write_json
 
     try:
