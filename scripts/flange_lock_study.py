@@ -69,7 +69,7 @@ def main(argv=None) -> int:
     if not (1 <= args.workers <= 64):
         ap.error(f"--workers must be in [1, 64], got {args.workers}")
     from agents.evaluate import TARGET_RULES, target_losses
-    from irw_gym.cli.outputs import OutputError, check_output_file
+    from irw_gym.cli.outputs import OutputError, atomic_path, check_output_file
     from irw_gym.envs.envelope import default_envelope
 
     if args.figure:
@@ -131,7 +131,8 @@ def main(argv=None) -> int:
         colors = dict(zip(shown, ("tab:blue", "tab:green", "tab:red", "tab:purple")))
         fig = scenario_figure(f"{name} (R {sc.radius_m:.0f} m, {sc.speed_kmh:.1f} km/h, cant {sc.cant_mm:.0f} mm)",
                               rs, colors)
-        fig.savefig(args.figure, dpi=110)
+        with atomic_path(args.figure) as tmp:  # no half-written figure if the run is stopped
+            fig.savefig(tmp, dpi=110, format="png")
         print(f"\nfigure: {args.figure} ({name}; " + ", ".join(
             f"{r['controller']} {r['totals']['wear_number_total_N']:.0f} N" for r in rs) + ")")
     return 0
