@@ -80,10 +80,10 @@ def _probe(job):
     of one curve at one k_sx deviation, under constant torques [N m] per coupling (a tuple) or a
     registry controller (a name)."""
     from agents.evaluate import evaluate_one
-    from wear_floor import _constant_torque
+    from wear_floor import constant_torque
 
     curve, dev, ctrl = job
-    r = evaluate_one(_scenario(curve, dev), ctrl if isinstance(ctrl, str) else _constant_torque(ctrl), record=False)
+    r = evaluate_one(_scenario(curve, dev), ctrl if isinstance(ctrl, str) else constant_torque(ctrl), record=False)
     return [(w["wear_number_mean_N"], 1e3 * w["steady_attack_angle_rad"], 1e3 * w["steady_lateral_displacement_m"])
             for w in r["wheelsets"]]
 

@@ -44,7 +44,7 @@ def released_pairs(eq7_wear, other_wear, pairs, floor_N: float = 500.0, share: f
     return n
 
 
-def _constant_torque(torque_Nm):
+def constant_torque(torque_Nm):
     """``torque_Nm`` [N m]: one value for every coupling, or one per coupling front to back."""
     from agents.controllers import Controller
 
@@ -69,7 +69,7 @@ def _probe(job):
     from irw_gym.physics.scenario import Scenario
 
     fields, torque = job
-    t = evaluate_one(Scenario.from_dict(fields), _constant_torque(torque), record=False)["totals"]
+    t = evaluate_one(Scenario.from_dict(fields), constant_torque(torque), record=False)["totals"]
     return t["wear_number_total_N"]
 
 
