@@ -15,7 +15,7 @@ benchmark's per-scenario rule (agents.evaluate.TARGET_RULES), so that one sees
 * whether a controller's losses are the scenario's or the draw's (the same curves lost on
   every draw, or other curves on each).
 
-    python scripts/realisation_study.py [--suite envelope] [--draws 2] [--workers 2]
+    python scripts/realisation_study.py [--suite envelope] [--scenarios env41,...] [--draws 2] [--workers 2]
                                         [--controllers feedback,learned_torque,...]
                                         [--out FILE.json] [--figure FILE.png] [--force]
     python scripts/realisation_study.py --from FILE.json [--figure FILE.png]   # report a saved study again
@@ -138,6 +138,8 @@ def plot(res: dict, curves: list[str], draws: list[int], names: list[str], path)
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--suite", default="envelope", help="suite name or YAML file (default: envelope)")
+    ap.add_argument("--scenarios", default=None,
+                    help="only these curves of the suite (names, comma-separated; default: every curve on irregular track)")
     ap.add_argument("--draws", type=int, default=2, help="fresh realisations per curve, in [1, 20] (default 2)")
     ap.add_argument("--controllers", default=DEFAULT_CONTROLLERS,
                     help=f"deployable controllers beside eq. 7 and passive_best, comma-separated (default {DEFAULT_CONTROLLERS})")
@@ -152,6 +154,8 @@ def main(argv=None) -> int:
         ap.error(f"--draws must be in [1, 20], got {args.draws}")
     if not (1 <= args.workers <= 64):
         ap.error(f"--workers must be in [1, 64], got {args.workers}")
+    if args.from_json and args.out:
+        ap.error("--out with --from: the study is written already; give --figure to plot it")
     from irw_gym.cli.outputs import OutputError, check_output_file
 
     for flag, path in (("--out", args.out), ("--figure", args.figure)):
@@ -179,7 +183,7 @@ def main(argv=None) -> int:
             "totals": {f"{k[0]}|{k[1]}|{k[2]}": v for k, v in res.items()},
             "summary": summary,
             "command": "python scripts/realisation_study.py " + " ".join(argv if argv is not None else sys.argv[1:]),
-        } if not args.from_json else {**doc, "summary": summary})
+        })
         print(f"\nwrote {args.out}")
     if args.figure:
         plot(res, curves, draws, names, args.figure)
@@ -205,6 +209,13 @@ def run(ap, args):
     curves = [s for s in suite if s.track != "tangent" and s.irregularity != "none"]
     if not curves:
         ap.error(f"--suite {args.suite!r} has no curve on irregular track")
+    if args.scenarios:
+        want = [n for n in args.scenarios.split(",") if n]
+        unknown = sorted(set(want) - {s.name for s in curves})
+        if unknown or not want:
+            ap.error(f"--scenarios: not curves on irregular track of suite {args.suite!r}: {unknown}; "
+                     f"allowed: {', '.join(s.name for s in curves)}")
+        curves = [s for s in curves if s.name in want]
     table = load_table()
     missing = [s.name for s in curves if fingerprint(s) not in table]
     if missing:

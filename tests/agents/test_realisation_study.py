@@ -100,6 +100,8 @@ def test_the_study_runs_the_stored_passive_best_on_fresh_draws(tmp_path, monkeyp
     (["--workers", "0"], "--workers must be in [1, 64]"),
     (["--controllers", "no_such_controller"], "--controllers: unknown controller"),
     (["--from", "no_such_study.json"], "--from no_such_study.json: not a study written by --out"),
+    (["--from", "a.json", "--out", "b.json"], "--out with --from: the study is written already"),
+    (["--scenarios", "corner00"], "--scenarios: not curves on irregular track of suite 'envelope': ['corner00']"),
 ])
 def test_bad_arguments_name_the_flag_and_range(args, message, capsys):
     rs = load_script("realisation_study")
