@@ -55,11 +55,13 @@ def _run(job):
 
 
 def losses(c: dict, ref: dict) -> list[str]:
-    """The per-scenario rules of the benchmark (a curve: no restoring rule) ``c`` breaks against ``ref``."""
-    from agents.evaluate import TARGET_RULES
+    """The rules of the benchmark's per-scenario comparison (agents.evaluate.target_losses, on
+    a curve) that the totals ``c`` break against eq. 7's totals ``ref``."""
+    from agents.evaluate import target_losses
 
-    return [k for k, (key, holds) in TARGET_RULES.items()
-            if k != "restoring" and c.get(key) is not None and ref.get(key) is not None and not holds(c[key], ref[key])]
+    runs = [{"controller": name, "scenario": "curve", "totals": t, "scenario_fields": {"track": "curve"}}
+            for name, t in (("controller", c), ("coupled_eq7", ref))]
+    return [rule for rule, lost in target_losses(runs)["controller"].items() if lost]
 
 
 def report(res: dict, curves: list[str], draws: list[int], names: list[str]) -> dict:
