@@ -108,14 +108,15 @@ def plot(res: dict, curves: list[str], draws: list[int], names: list[str], path)
     from irw_gym.cli.outputs import atomic_path
 
     order = sorted(curves, key=lambda c: res[(c, 0, "coupled_eq7")][WEAR])
-    groups = list(dict.fromkeys(re.sub(r"_s\d+$", "", n) for n in names[1:]))
+    group = {n: re.sub(r"_s\d+$", "", n) for n in names[1:]}  # a mode's seeds: one colour
+    groups = list(dict.fromkeys(group.values()))
     colour = {g: f"C{i}" for i, g in enumerate(groups)}
     marker = {0: "o", 1: "s", 2: "^", 3: "v", 4: "D"}
     fig, ax = plt.subplots(figsize=(12, 4.8))
     x = np.arange(len(order))
     width = 0.8 / len(groups)
     for gi, g in enumerate(groups):
-        members = [n for n in names[1:] if re.sub(r"_s\d+$", "", n) == g]
+        members = [n for n in names[1:] if group[n] == g]
         for d in draws:
             ratios = [[res[(c, d, n)][WEAR] / max(res[(c, d, "coupled_eq7")][WEAR], 1.0) for n in members] for c in order]
             ax.scatter(np.repeat(x + (gi - (len(groups) - 1) / 2) * width, len(members)), np.ravel(ratios),
@@ -202,9 +203,10 @@ def run(ap, args):
     from irw_gym.physics.theory import k_psi_eq7
 
     ctrls = [c for c in args.controllers.split(",") if c]
+    label = {}  # each controller by the name irw-eval gives it (a policy file: its stem)
     for c in ctrls:
         try:
-            make_controller(c)
+            label[c] = make_controller(c).name
         except (ValueError, OSError) as exc:
             ap.error(f"--controllers: {exc}")
     suite = load_suite(args.suite)["scenarios"]
@@ -223,7 +225,6 @@ def run(ap, args):
     if missing:
         ap.error(f"passive_best has no stored k_psi for {missing} of suite {args.suite!r}: "
                  f"run python scripts/passive_best.py --suite {args.suite} first")
-    label = {c: Path(c).stem if c.endswith(".zip") else c for c in ctrls}  # a policy file by its stem
     names = ["coupled_eq7", PB] + [label[c] for c in ctrls]
     draws = list(range(args.draws + 1))
     jobs, keys = [], []
