@@ -112,40 +112,51 @@ class ResidualGate:
 
     * ``curves_only``: times :func:`curve_gate` (0 on tangent track, where the base acts alone);
     * ``flange_fade_m = (y0, y1)`` [m]: times :func:`flange_fade`, the residual fades out as a
-      wheelset of the pair nears its flange, where the base acts alone.
+      wheelset of the pair nears its flange, where the base acts alone;
+    * ``flange_ramp_m = (y0, y1)`` [m]: times 1 - :func:`flange_fade`, the other way round: the
+      residual ramps in as a wheelset of the pair nears its flange and the base acts alone while
+      both run on the tread (for a setpoint residual, whose gain is a pair held at a flange,
+      docs/control.md section 6).
 
-    The training-config keys ``residual_curves_only`` / ``residual_flange_fade_m``
-    (:meth:`from_config`); used by :class:`ResidualWrapper` in training and by
-    :class:`LearnedPolicy` at evaluation.
+    The training-config keys ``residual_curves_only`` / ``residual_flange_fade_m`` /
+    ``residual_flange_ramp_m`` (:meth:`from_config`); used by :class:`ResidualWrapper` in
+    training and by :class:`LearnedPolicy` at evaluation.
     """
 
-    def __init__(self, curves_only: bool = False, flange_fade_m=None):
+    def __init__(self, curves_only: bool = False, flange_fade_m=None, flange_ramp_m=None):
         if not isinstance(curves_only, bool):
             raise ValueError(f"residual_curves_only must be true or false, got {curves_only!r}")
         self.curves_only = curves_only
-        self.flange_fade_m = None
-        if flange_fade_m is not None:
-            lo, hi = FLANGE_FADE_RANGE_M
-            ok = (isinstance(flange_fade_m, (list, tuple)) and len(flange_fade_m) == 2
-                  and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                          for v in flange_fade_m))
-            if not ok or not (lo < flange_fade_m[0] < flange_fade_m[1] <= hi):
-                raise ValueError(f"residual_flange_fade_m must be null or [y0, y1] in metres with "
-                                 f"{lo:g} < y0 < y1 <= {hi:g}, got {flange_fade_m!r}")
-            self.flange_fade_m = (float(flange_fade_m[0]), float(flange_fade_m[1]))
+        self.flange_fade_m = self._bounds("residual_flange_fade_m", flange_fade_m)
+        self.flange_ramp_m = self._bounds("residual_flange_ramp_m", flange_ramp_m)
+        if self.flange_fade_m is not None and self.flange_ramp_m is not None:
+            raise ValueError("residual_flange_fade_m and residual_flange_ramp_m exclude each other: give one")
+
+    @staticmethod
+    def _bounds(key: str, value):
+        if value is None:
+            return None
+        lo, hi = FLANGE_FADE_RANGE_M
+        ok = (isinstance(value, (list, tuple)) and len(value) == 2
+              and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value))
+        if not ok or not (lo < value[0] < value[1] <= hi):
+            raise ValueError(f"{key} must be null or [y0, y1] in metres with {lo:g} < y0 < y1 <= {hi:g}, got {value!r}")
+        return float(value[0]), float(value[1])
 
     @classmethod
     def from_config(cls, config: Mapping) -> "ResidualGate":
         """The gate of a training config (ValueError naming the key for a bad value, or for a
         gate without ``residual_base``)."""
-        gate = cls(config.get("residual_curves_only", False), config.get("residual_flange_fade_m"))
+        gate = cls(config.get("residual_curves_only", False), config.get("residual_flange_fade_m"),
+                   config.get("residual_flange_ramp_m"))
         if gate.active and not config.get("residual_base"):
-            raise ValueError("residual_curves_only / residual_flange_fade_m need a residual_base")
+            raise ValueError("residual_curves_only / residual_flange_fade_m / residual_flange_ramp_m need a "
+                             "residual_base")
         return gate
 
     @property
     def active(self) -> bool:
-        return self.curves_only or self.flange_fade_m is not None
+        return self.curves_only or self.flange_fade_m is not None or self.flange_ramp_m is not None
 
     def __call__(self, env, observation):
         """The gate per coupling (1.0 when inactive). ``env``: the unwrapped env."""
@@ -154,11 +165,75 @@ class ResidualGate:
             g = g * curve_gate(env, observation)
         if self.flange_fade_m is not None:
             g = g * flange_fade(env, observation, *self.flange_fade_m)
+        if self.flange_ramp_m is not None:
+            g = g * (1.0 - flange_fade(env, observation, *self.flange_ramp_m))
         return g
 
     def describe(self) -> dict[str, Any]:
         return {"residual_curves_only": self.curves_only,
-                "residual_flange_fade_m": None if self.flange_fade_m is None else list(self.flange_fade_m)}
+                "residual_flange_fade_m": None if self.flange_fade_m is None else list(self.flange_fade_m),
+                "residual_flange_ramp_m": None if self.flange_ramp_m is None else list(self.flange_ramp_m)}
+
+
+#: the allowed range [rad] of ``residual_setpoint_rad`` (the setpoint residual's authority)
+SETPOINT_RANGE_RAD = (0.0, 0.05)
+
+
+def residual_setpoint(config: Mapping) -> float | None:
+    """The ``residual_setpoint_rad`` of a training config (None: the residual is added to the
+    base's action). ValueError naming the key for a value outside (0, 0.05] rad, for a setpoint
+    without a ``residual_base``, and with ``action_offset`` / ``action_scale`` (they scale an
+    action the setpoint residual does not add)."""
+    sp = config.get("residual_setpoint_rad")
+    if sp is None:
+        return None
+    lo, hi = SETPOINT_RANGE_RAD
+    if isinstance(sp, bool) or not isinstance(sp, (int, float)) or not math.isfinite(sp) or not (lo < sp <= hi):
+        raise ValueError(f"residual_setpoint_rad must be null or a number in ({lo:g}, {hi:g}] rad, got {sp!r}")
+    if not config.get("residual_base"):
+        raise ValueError("residual_setpoint_rad needs a residual_base (a feedback controller)")
+    if config.get("action_offset", 0.0) or config.get("action_scale", 1.0) != 1.0:
+        raise ValueError("residual_setpoint_rad takes no action_offset / action_scale (the policy's action is the "
+                         "setpoint offset, residual_setpoint_rad x action)")
+    return float(sp)
+
+
+#: the allowed range of ``residual_hold_steps`` (env steps a residual policy's action is held)
+HOLD_STEPS_RANGE = (1, 500)
+
+
+def residual_hold_steps(config: Mapping) -> int:
+    """The ``residual_hold_steps`` of a training config (default 1: a decision every env step).
+    ValueError naming the key for a value that is no integer in [1, 500], and for a hold > 1
+    without a ``residual_base``."""
+    n = config.get("residual_hold_steps", 1)
+    lo, hi = HOLD_STEPS_RANGE
+    if isinstance(n, bool) or not isinstance(n, int) or not (lo <= n <= hi):
+        raise ValueError(f"residual_hold_steps must be an integer in [{lo}, {hi}], got {n!r}")
+    if n > 1 and not config.get("residual_base"):
+        raise ValueError("residual_hold_steps needs a residual_base (the base acts on every env step)")
+    return n
+
+
+def residual_env_action(base: "Controller", observation, action, offset: float = 0.0, scale=1.0, gate=1.0,
+                        setpoint_rad: float | None = None) -> np.ndarray:
+    """The env action of a residual policy on ``base`` (training: :class:`ResidualWrapper`,
+    evaluation: :class:`LearnedPolicy`; one formula for both).
+
+    * ``setpoint_rad`` None: clip(base action + offset + scale x gate x action, -1, 1)
+      (:func:`agents.sb3io.residual_action`): the residual is added to the base's action.
+    * ``setpoint_rad`` given (``residual_setpoint_rad``; the base is a feedback controller): the
+      policy's action moves the base PI's setpoint, radial + setpoint_rad x gate x clip(action,
+      -1, 1) x sign(curvature) per coupled pair, and the env gets the base's action. A residual
+      added to the action of a PI with an integral is cancelled by that integral within a few
+      tenths of a second (k_p / k_i = 0.2 s): it can only act in transients. A setpoint the PI
+      holds is a persistent, stable change of the pair's differential state.
+    """
+    if setpoint_rad is None:
+        return residual_action(action, base.predict(observation)[0], offset, scale * gate)
+    a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+    base.set_setpoint(setpoint_rad * gate * a)
+    return residual_action(np.zeros_like(a), base.predict(observation)[0])
 
 
 class ResidualWrapper(gym.Wrapper):
@@ -177,10 +252,15 @@ class ResidualWrapper(gym.Wrapper):
     """
 
     def __init__(self, env: gym.Env, base: "Controller", offset: float = 0.0, scale: float = 1.0,
-                 gate: ResidualGate | None = None, penalty: float = 0.0):
+                 gate: ResidualGate | None = None, penalty: float = 0.0, setpoint_rad: float | None = None,
+                 hold_steps: int = 1):
         super().__init__(env)
         if not isinstance(base, Controller):
             raise TypeError(f"base must be a Controller (agents.registry.make_controller(name)), got {base!r}")
+        if setpoint_rad is not None and not hasattr(base, "set_setpoint"):
+            raise ValueError(f"residual_setpoint_rad: the base {base.name!r} has no setpoint (a feedback controller has)")
+        self.setpoint_rad = setpoint_rad
+        self.hold_steps = int(hold_steps)
         self.base = base
         self.base_name = base.name
         self.offset = float(offset)
@@ -196,14 +276,23 @@ class ResidualWrapper(gym.Wrapper):
         return obs, info
 
     def step(self, action):
-        gate = self.gate(self.env.unwrapped, self._obs)
-        a = residual_action(action, self.base.predict(self._obs)[0], self.offset, self.scale * gate)
-        obs, r, term, trunc, info = self.env.step(a)
+        """``hold_steps`` env steps with the same policy action (the base acting on each), or
+        fewer if the episode ends; the reward is their sum."""
+        total, charged = 0.0, 0.0
+        for _ in range(self.hold_steps):
+            gate = self.gate(self.env.unwrapped, self._obs)
+            a = residual_env_action(self.base, self._obs, action, self.offset, self.scale, gate, self.setpoint_rad)
+            obs, r, term, trunc, info = self.env.step(a)
+            if self.penalty:
+                cost = self.penalty * float(np.mean((gate * np.clip(np.asarray(action, dtype=np.float64), -1, 1)) ** 2))
+                r, charged = r - cost, charged + cost
+            total += r
+            self._obs = obs
+            if term or trunc:
+                break
         if self.penalty:
-            cost = self.penalty * float(np.mean((gate * np.clip(np.asarray(action, dtype=np.float64), -1, 1)) ** 2))
-            r, info = r - cost, {**info, "residual_penalty": cost}
-        self._obs = obs
-        return obs, r, term, trunc, info
+            info = {**info, "residual_penalty": charged}
+        return obs, total, term, trunc, info
 
 
 # ------------------------------------------------------------------------------ base ------
@@ -575,6 +664,8 @@ class LearnedPolicy(Controller):
         self.action_scale = float(self.config.get("action_scale", 1.0) or 1.0)
         try:
             self.gate = ResidualGate.from_config(self.config)
+            self.setpoint_rad = residual_setpoint(self.config)
+            self.hold_steps = residual_hold_steps(self.config)
         except ValueError as exc:
             raise ValueError(f"{name}: {exc}") from None
         if self.config.get("residual_base") and base is None:
@@ -583,6 +674,7 @@ class LearnedPolicy(Controller):
         self.base = base
         self.name = name
         self.path = path
+        self._held, self._since = None, 0
 
     @property
     def env_kwargs(self):
@@ -607,6 +699,7 @@ class LearnedPolicy(Controller):
 
     def bind(self, env) -> None:
         super().bind(env)
+        self._held, self._since = None, 0  # the held policy action (residual_hold_steps)
         u = env.unwrapped
         self.check_vehicle(u.vehicle)
         if self.base is not None:
@@ -621,16 +714,24 @@ class LearnedPolicy(Controller):
         exp = self.model.observation_space.shape
         if obs.shape[-1:] != exp:
             raise ValueError(f"{self.name}: observation of shape {obs.shape}, the policy expects {exp}")
-        act, state = self.model.predict(self.normalize(obs), state=state, episode_start=episode_start,
-                                        deterministic=deterministic)
-        base = self.base.predict(obs)[0] if self.base is not None else None  # residual policy
-        scale = self.action_scale * self.gate(self.env, obs)  # the gate is 1.0 when inactive
-        return residual_action(act, base, self.action_offset, scale).astype(np.float32), state
+        if self.hold_steps == 1 or self._held is None or self._since >= self.hold_steps:
+            act, state = self.model.predict(self.normalize(obs), state=state, episode_start=episode_start,
+                                            deterministic=deterministic)
+            self._held, self._since = act, 0
+        act = self._held  # held for residual_hold_steps env steps, as in training
+        self._since += 1
+        gate = self.gate(self.env, obs)  # 1.0 when inactive
+        if self.base is None:
+            a = residual_action(act, None, self.action_offset, self.action_scale * gate)
+        else:  # a residual policy
+            a = residual_env_action(self.base, obs, act, self.action_offset, self.action_scale, gate, self.setpoint_rad)
+        return a.astype(np.float32), state
 
     def describe(self):
         return {**super().describe(), "path": self.path, "algo": self.config.get("algo"),
                 "env_kwargs": self.env_kwargs, "action_offset": self.action_offset, "action_scale": self.action_scale,
                 "residual_base": self.config.get("residual_base"), **self.gate.describe(),
+                "residual_setpoint_rad": self.setpoint_rad, "residual_hold_steps": self.hold_steps,
                 "parts": self.sources}
 
 

@@ -41,6 +41,11 @@ The law, per coupled pair i (torque mode, over the eq.-(7) spring of the nominal
   where a plant's mis-tuned spring puts both wheelsets at the flange in the curve entry, it
   locks before the PI has taken them off, and the pair runs as eq. (7) for the curve.
 
+* ``set_setpoint`` (per pair, every step) moves the PI's setpoint to radial + s_i sign(kappa):
+  the action of a policy trained with ``residual_setpoint_rad`` (agents.controllers.
+  residual_env_action). The PI holds it like the radial setpoint; a residual added to the
+  PI's *action* instead is cancelled by the integral within about k_p / k_i = 0.2 s.
+
 Stiffness mode (semi-active, no spring: ``coupling="single_axle"``): the same law commanded as
 a stiffness, :math:`k_i = f_i\,k_{\psi,7} + w_i (k_p e_i + k_i \int e_i)/(2 b \kappa_i)`
 (the PI torque divided by the radial relative yaw), clipped to the actuator's range.
@@ -139,6 +144,9 @@ class FeedbackLaw:
         # setpoint offset [rad]: the PI holds the relative yaw at radial + offset x sign(kappa)
         # (0: radial; scripts/setpoint_study.py tries others)
         self.offset = float(offset_rad)
+        # the setpoint residual [rad] per pair, set every step by a policy trained with
+        # ``residual_setpoint_rad`` (FeedbackController.set_setpoint); held like the offset
+        self.setpoint = np.zeros_like(self.b)
         self.lock = lock
         n = len(self.b)
         self.state = np.full(n, RADIAL)
@@ -191,8 +199,9 @@ class FeedbackLaw:
             self.soft = np.clip(self.soft + step, 0.0, 1.0)
             f = 1.0 - self.soft * (1.0 - f)
         e = dpsi - 2.0 * self.b * kappa
-        if self.offset != 0.0:
-            e = e - self.offset * np.sign(kappa)
+        off = self.offset + self.setpoint
+        if np.any(off != 0.0):
+            e = e - off * np.sign(kappa)
         curve = np.abs(kappa) >= self.tangent_curvature
         w = np.where(curve, np.clip((f - 0.5) / 0.5, 0.0, 1.0), 0.0)
         if self.lock is not None:
@@ -260,6 +269,19 @@ class FeedbackController(Controller):
                                                            "lateral_displacement_sensor")}
         self._pairs = np.array(u.layout.coupling_irw_pairs, dtype=np.int64)
         self._action_type = u.action_type
+
+    def set_setpoint(self, setpoint_rad) -> None:
+        """Hold each pair's relative yaw at radial + ``setpoint_rad[i]`` x sign(curvature) [rad]
+        from the next action on (the setpoint residual of a policy trained with
+        ``residual_setpoint_rad``, agents.controllers.residual_env_action); on tangent track the
+        PI is off and the setpoint has no effect."""
+        if self.law is None:
+            raise RuntimeError(f"controller {self.name!r} is not bound to an env: call bind(env) after env.reset()")
+        sp = np.asarray(setpoint_rad, dtype=np.float64)
+        if sp.shape != self.law.b.shape or not np.all(np.isfinite(sp)):
+            raise ValueError(f"{self.name}: setpoint_rad must be {self.law.b.shape[0]} finite values [rad] (one per "
+                             f"coupling), got {setpoint_rad!r}")
+        self.law.setpoint = sp
 
     def _value(self, obs: np.ndarray, key: str) -> np.ndarray:
         sl, scale = self._read[key]

@@ -46,6 +46,19 @@ residual_flange_fade_m  ``[y0, y1]`` [m]: the residual fades out linearly as the
                     displacement sensor| of a coupling's two wheelsets goes from y0 to y1
                     (0 < y0 < y1 <= 0.02); from y1 on (toward the flange) the base acts alone
                     (default null: no fade). Both gates: :class:`agents.controllers.ResidualGate`
+residual_flange_ramp_m  ``[y0, y1]`` [m]: the other way round, the residual ramps in from 0 at y0 to 1
+                    at y1 (the base alone while both wheelsets of the pair run on the tread);
+                    excludes residual_flange_fade_m (default null)
+residual_setpoint_rad  a number in (0, 0.05] [rad]: the policy's action moves the setpoint of the
+                    base's PI instead of being added to its action (the base: a feedback controller):
+                    each coupled pair is held at radial + residual_setpoint_rad x gate x action x
+                    sign(curvature) (:func:`agents.controllers.residual_env_action`; an action residual
+                    is cancelled by the PI's integral within about 0.2 s). Takes no action_offset /
+                    action_scale (default null: an action residual)
+residual_hold_steps  n in [1, 500]: the policy decides every n env steps and its action is held in
+                    between (the base acting on every step; the reward of a decision is the sum
+                    over its n steps; default 1). For a setpoint residual: a state change that
+                    takes a second, which per-step exploration noise averages out
 residual_penalty    w >= 0: the reward of a training step minus w x mean((gate x policy action)^2),
                     the price of using the residual (default 0; training only)
 max_wall_time_s     stop learning after this wall time [s] and save (overridden by ``--max-wall-time-s``)
@@ -98,7 +111,8 @@ DEFAULT_ENV_ID = "irw_gym/CoupledBogie-v0"
 ALLOWED_KEYS = (
     "algo", "policy", "policy_kwargs", "hyperparams", "env_kwargs", "normalize", "n_envs", "vec_env", "num_threads",
     "total_timesteps", "seed", "checkpoint_freq", "torch_threads", "action_offset", "action_scale", "residual_base",
-    "residual_curves_only", "residual_flange_fade_m", "residual_penalty", "max_wall_time_s", "validation",
+    "residual_curves_only", "residual_flange_fade_m", "residual_flange_ramp_m", "residual_penalty",
+    "residual_setpoint_rad", "residual_hold_steps", "max_wall_time_s", "validation",
 )
 VALIDATION_KEYS = ("every_steps", "scenarios")
 NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon")
@@ -323,12 +337,20 @@ def validate_config(cfg: Mapping, where: str = "config") -> None:
     rb = cfg.get("residual_base")
     if rb is not None and rb not in residual_base_names():
         raise ConfigError(f"{where}: residual_base must be null or one of {residual_base_names()}, got {rb!r}")
-    from agents.controllers import ResidualGate
+    from agents.controllers import ResidualGate, residual_hold_steps, residual_setpoint
 
     try:
         ResidualGate.from_config(cfg)
+        residual_hold_steps(cfg)
+        sp = residual_setpoint(cfg)
     except ValueError as exc:
         raise ConfigError(f"{where}: {exc}") from None
+    if sp is not None:
+        from agents.registry import make_controller
+
+        if not hasattr(make_controller(rb), "set_setpoint"):
+            raise ConfigError(f"{where}: residual_setpoint_rad needs a feedback controller as residual_base "
+                              f"(one with a PI setpoint), got {rb!r}")
     pen = cfg.get("residual_penalty", 0.0)
     if isinstance(pen, bool) or not isinstance(pen, (int, float)) or not (0.0 <= pen <= 100.0):
         raise ConfigError(f"{where}: residual_penalty must be a number in [0, 100], got {pen!r}")
@@ -378,10 +400,12 @@ def _ignore_interrupts_in_worker() -> None:
 
 def residual_options(cfg: Mapping) -> dict[str, Any]:
     """The residual keys of a (validated) config as :func:`wrap_env`'s ``residual`` argument:
-    the keyword arguments ``gate`` and ``penalty`` of :class:`agents.controllers.ResidualWrapper`."""
-    from agents.controllers import ResidualGate
+    the keyword arguments ``gate``, ``penalty``, ``setpoint_rad`` and ``hold_steps`` of
+    :class:`agents.controllers.ResidualWrapper`."""
+    from agents.controllers import ResidualGate, residual_hold_steps, residual_setpoint
 
-    return {"gate": ResidualGate.from_config(cfg), "penalty": float(cfg.get("residual_penalty", 0.0))}
+    return {"gate": ResidualGate.from_config(cfg), "penalty": float(cfg.get("residual_penalty", 0.0)),
+            "setpoint_rad": residual_setpoint(cfg), "hold_steps": residual_hold_steps(cfg)}
 
 
 def make_env(env_id: str, env_kwargs: Mapping, action_offset: float = 0.0, action_scale: float = 1.0,

@@ -37,15 +37,15 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--suite", default="envelope", help="suite name or YAML file (default: envelope)")
     ap.add_argument("--offsets-mrad", default="-1,-0.5,-0.25,0,0.25,0.5,1",
-                    help="setpoint offsets [mrad], comma-separated, each in [-10, 10]")
+                    help="setpoint offsets [mrad], comma-separated, each in [-20, 20]")
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
     try:
         offsets = [float(x) for x in args.offsets_mrad.split(",")]
     except ValueError:
         ap.error(f"--offsets-mrad must be comma-separated numbers, got {args.offsets_mrad!r}")
-    if not offsets or any(not (-10.0 <= x <= 10.0) for x in offsets):
-        ap.error(f"--offsets-mrad: each offset must be in [-10, 10] mrad, got {args.offsets_mrad!r}")
+    if not offsets or any(not (-20.0 <= x <= 20.0) for x in offsets):
+        ap.error(f"--offsets-mrad: each offset must be in [-20, 20] mrad, got {args.offsets_mrad!r}")
     if not (1 <= args.workers <= 64):
         ap.error(f"--workers must be in [1, 64], got {args.workers}")
     from agents.evaluate import load_suite

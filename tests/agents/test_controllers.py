@@ -358,7 +358,8 @@ def test_a_curves_only_residual_leaves_the_base_alone_on_tangent_track():
 
 
 def test_the_flange_fade_hands_a_pair_near_its_flange_to_the_base():
-    """residual_flange_fade_m: the residual's gate is clip((y1 - y) / (y1 - y0), 0, 1), y the
+    """residual_flange_fade_m: the residual's gate is clip((y1 - y) / (y1 - y0), 0, 1) (and
+    residual_flange_ramp_m's 1 minus that), y the
     larger |lateral displacement| of the pair's two wheelsets (checked against the simulator's
     own displacements, sensor noise off): on paper_tangent the offset wheelsets start beyond
     y1 (the base alone) and the residual comes back as they restore."""
@@ -375,6 +376,7 @@ def test_the_flange_fade_hands_a_pair_near_its_flange_to_the_base():
         y = np.abs(u.sim.lateral_displacements())
         gate = np.clip((y1 - np.array([y[p].max() for p in pairs])) / (y1 - y0), 0.0, 1.0)
         np.testing.assert_allclose(C.flange_fade(u, obs, y0, y1), gate, atol=1e-4)
+        np.testing.assert_allclose(C.ResidualGate(flange_ramp_m=[y0, y1])(u, obs), 1.0 - gate, atol=1e-4)  # the ramp
         want, a = twin.predict(obs)[0], np.full(2, (-1.0) ** k)  # a residual of zero mean: the pairs restore
         obs, *_ = env.step(a)
         np.testing.assert_allclose(u.sim.command / u.sim.params.coupling.torque_limit_Nm,
@@ -385,6 +387,8 @@ def test_the_flange_fade_hands_a_pair_near_its_flange_to_the_base():
     for bad in ([0.005, 0.003], [0.0, 0.004], [0.002, 0.05], "3 mm", [0.002]):
         with pytest.raises(ValueError, match="residual_flange_fade_m"):
             C.ResidualGate(flange_fade_m=bad)
+        with pytest.raises(ValueError, match="residual_flange_ramp_m"):
+            C.ResidualGate(flange_ramp_m=bad)
 
 
 def test_the_residual_penalty_prices_the_policy_action():
@@ -408,6 +412,117 @@ def test_the_residual_penalty_prices_the_policy_action():
         np.testing.assert_allclose(r_a - r_b, 0.05 * np.mean((gate * a) ** 2), rtol=1e-9, atol=1e-12)
         charged += bool(info["residual_penalty"] > 0)
     assert 0 < charged < 200  # nothing on the tangent (gate 0), the price on the curve
+
+
+def _relative_yaw_error(env, obs):
+    """measured relative yaw - radial relative yaw 2 b kappa per coupled pair [rad] (the
+    observation's blocks, unscaled), sensor noise off."""
+    u = env.unwrapped
+    val = {k: obs[u.observation_structure[k]] * u.obs_table.scale[u.observation_structure[k]]
+           for k in ("coupling_relative_yaw", "curvature")}
+    b = np.array([c.b_m for c in u.layout.couplings])
+    return val["coupling_relative_yaw"] - 2.0 * b * val["curvature"]
+
+
+def test_a_setpoint_residual_holds_what_an_action_residual_cannot():
+    """On the circular part of paper_curve the feedback PI's integral cancels a constant
+    residual added to its action (the pair stays radial), while a constant setpoint residual
+    (residual_setpoint_rad) is held: relative yaw = radial + setpoint_rad x action, pair by
+    pair; the zero setpoint is feedback bit for bit; the learned policy reproduces the
+    wrapper's action."""
+    def run(action, **kw):
+        base = R.make_controller("feedback")
+        env = C.ResidualWrapper(gym.make("irw_gym/CoupledBogie-v0", scenario="paper_curve", sensor_noise_std=0.0,
+                                         **base.env_kwargs), base, gate=C.ResidualGate(curves_only=True), **kw)
+        obs, _ = env.reset(seed=0)
+        errs, cmds = [], []
+        for _ in range(700):  # into the circular curve (100 m at 40 km/h, from 50 m)
+            obs, *_ = env.step(np.asarray(action, dtype=float))
+            errs.append(_relative_yaw_error(env, obs))
+            cmds.append(env.unwrapped.sim.command.copy())
+        return np.array(errs)[-50:].mean(axis=0), np.array(cmds), env, obs
+
+    plain, cmd0, *_ = run([0.0, 0.0], scale=0.2)
+    pushed, cmd1, *_ = run([1.0, 1.0], scale=0.2)  # +3 kN m on both couplings, held
+    zero, cmd2, *_ = run([0.0, 0.0], setpoint_rad=0.02)
+    held, _, env, obs = run([0.5, -0.25], setpoint_rad=0.02)
+    assert np.abs(plain).max() < 0.5e-3  # feedback holds radial
+    assert np.abs(cmd1 - cmd0).max() > 2000.0  # the residual torque is applied ...
+    np.testing.assert_allclose(pushed, plain, atol=0.1e-3)  # ... and the integral takes it back out
+    np.testing.assert_array_equal(cmd2, cmd0)  # zero setpoint: the base itself
+    np.testing.assert_allclose(held - plain, [0.01, -0.005], atol=0.3e-3)  # radial + 10 / -5 mrad
+    policy = C.LearnedPolicy(_ConstantModel(env.unwrapped.observation_space, 0.5), config={
+        "residual_base": "feedback", "residual_setpoint_rad": 0.02, "residual_curves_only": True},
+        base=R.make_controller("feedback"))
+    twin = R.make_controller("feedback")
+    obs, _ = env.reset(seed=0)
+    policy.bind(env)
+    twin.bind(env)
+    for _ in range(400):
+        want = C.residual_env_action(twin, obs, np.full(2, 0.5), gate=C.curve_gate(env.unwrapped, obs),
+                                     setpoint_rad=0.02)
+        got = policy.predict(obs)[0]
+        np.testing.assert_array_equal(got, want.astype(np.float32))
+        obs, *_ = env.step(got)
+    with pytest.raises(ValueError, match="has no setpoint"):
+        C.ResidualWrapper(gym.make("irw_gym/CoupledBogie-v0", scenario=SCENARIO), R.make_controller("classical"),
+                          setpoint_rad=0.02)
+    with pytest.raises(ValueError, match="setpoint_rad must be 2 finite values"):
+        twin.set_setpoint([np.nan, 0.0])
+
+
+def test_a_held_residual_is_its_env_steps_and_the_policy_holds_it_too():
+    """residual_hold_steps n: one wrapper step = n env steps with the same policy action (the
+    base acting on each), reward = their sum (penalty included), the same trajectory as n
+    single steps; it ends early with the episode. LearnedPolicy asks its model every n steps
+    only and holds the action in between."""
+    def make(n):
+        base = R.make_controller("feedback")
+        return C.ResidualWrapper(gym.make("irw_gym/CoupledBogie-v0", scenario="paper_curve_short", **base.env_kwargs),
+                                 base, gate=C.ResidualGate(curves_only=True), penalty=0.05, setpoint_rad=0.02,
+                                 hold_steps=n)
+    held, single = make(7), make(1)
+    held.reset(seed=2)
+    single.reset(seed=2)
+    rng = np.random.default_rng(1)
+    ended = False
+    while not ended:
+        a = rng.uniform(-1, 1, 2)
+        obs_h, r_h, term, trunc, info_h = held.step(a)
+        r_s, charged = 0.0, 0.0
+        for _ in range(7):
+            obs_s, r, t_s, tr_s, info_s = single.step(a)
+            r_s, charged = r_s + r, charged + info_s["residual_penalty"]
+            if t_s or tr_s:
+                break
+        np.testing.assert_array_equal(obs_h, obs_s)
+        assert r_h == pytest.approx(r_s, rel=1e-12, abs=1e-12)
+        assert info_h["residual_penalty"] == pytest.approx(charged, rel=1e-12, abs=1e-15)
+        assert (term, trunc) == (t_s, tr_s)
+        ended = term or trunc
+    assert held.unwrapped.sim.time == single.unwrapped.sim.time  # ended together, mid-hold or not
+
+    class Counting(_ConstantModel):
+        calls = 0
+
+        def predict(self, obs, **kw):
+            Counting.calls += 1
+            return super().predict(obs, **kw)
+
+    env = held.unwrapped
+    policy = C.LearnedPolicy(Counting(env.observation_space, 0.5), config={
+        "residual_base": "feedback", "residual_setpoint_rad": 0.02, "residual_hold_steps": 7},
+        base=R.make_controller("feedback"))
+    obs, _ = env.reset(seed=0)
+    policy.bind(env)
+    for _ in range(30):
+        obs, *_ = env.step(policy.predict(obs)[0])
+    assert Counting.calls == 5  # steps 0, 7, 14, 21, 28
+    for bad in (0, 2.5, True, 501):
+        with pytest.raises(ValueError, match="residual_hold_steps must be an integer in"):
+            C.residual_hold_steps({"residual_base": "feedback", "residual_hold_steps": bad})
+    with pytest.raises(ValueError, match="residual_hold_steps needs a residual_base"):
+        C.residual_hold_steps({"residual_hold_steps": 5})
 
 
 class _ConstantModel:

@@ -40,8 +40,7 @@ def test_smoke_run_leaves_its_artifacts(smoke_run: Path):
     assert not list(smoke_run.rglob("*.partial*"))
 
 
-@pytest.mark.parametrize("name", ["ppo_torque", "ppo_stiffness", "sac_torque", "ppo_torque_envelope",
-                                  "ppo_stiffness_envelope"])
+@pytest.mark.parametrize("name", sorted(p.stem for p in (REPO / "configs" / "train").glob("*.yaml")))
 def test_shipped_configs_resolve(name):
     cfg = train.load_config(REPO / "configs" / "train" / f"{name}.yaml")
     assert cfg["algo"] in ("ppo", "sac")
@@ -73,13 +72,29 @@ def test_shipped_configs_resolve(name):
     ({"default": {"algo": "ppo", "validation": {"every_steps": 10, "scenarios": 0}}}, "validation.scenarios"),
     ({"default": {"algo": "ppo", "residual_curves_only": "yes", "residual_base": "feedback"}},
      "residual_curves_only must be true or false"),
-    ({"default": {"algo": "ppo", "residual_curves_only": True}}, "residual_curves_only / residual_flange_fade_m need"),
+    ({"default": {"algo": "ppo", "residual_curves_only": True}}, "residual_curves_only / residual_flange_fade_m / residual_flange_ramp_m need"),
     ({"default": {"algo": "ppo", "residual_flange_fade_m": [0.005, 0.003], "residual_base": "feedback"}},
      "residual_flange_fade_m must be null or [y0, y1]"),
-    ({"default": {"algo": "ppo", "residual_flange_fade_m": [0.002, 0.004]}}, "residual_flange_fade_m need a residual_base"),
+    ({"default": {"algo": "ppo", "residual_flange_fade_m": [0.002, 0.004]}}, "residual_flange_ramp_m need a residual_base"),
+    ({"default": {"algo": "ppo", "residual_flange_ramp_m": [0.004, 0.002], "residual_base": "feedback"}},
+     "residual_flange_ramp_m must be null or [y0, y1]"),
+    ({"default": {"algo": "ppo", "residual_flange_ramp_m": [0.002, 0.004], "residual_flange_fade_m": [0.002, 0.004],
+                  "residual_base": "feedback"}}, "exclude each other"),
     ({"default": {"algo": "ppo", "residual_penalty": -0.1, "residual_base": "feedback"}},
      "residual_penalty must be a number in [0, 100]"),
     ({"default": {"algo": "ppo", "residual_penalty": 0.05}}, "residual_penalty needs a residual_base"),
+    ({"default": {"algo": "ppo", "residual_base": "feedback", "residual_setpoint_rad": 0.2}},
+     "residual_setpoint_rad must be null or a number in (0, 0.05] rad"),
+    ({"default": {"algo": "ppo", "residual_base": "feedback", "residual_setpoint_rad": "20 mrad"}},
+     "residual_setpoint_rad must be null or a number"),
+    ({"default": {"algo": "ppo", "residual_setpoint_rad": 0.02}}, "residual_setpoint_rad needs a residual_base"),
+    ({"default": {"algo": "ppo", "residual_base": "feedback", "residual_setpoint_rad": 0.02, "action_scale": 0.2}},
+     "residual_setpoint_rad takes no action_offset / action_scale"),
+    ({"default": {"algo": "ppo", "residual_base": "classical", "residual_setpoint_rad": 0.02}},
+     "residual_setpoint_rad needs a feedback controller as residual_base"),
+    ({"default": {"algo": "ppo", "residual_base": "feedback", "residual_hold_steps": 0}},
+     "residual_hold_steps must be an integer in [1, 500]"),
+    ({"default": {"algo": "ppo", "residual_hold_steps": 25}}, "residual_hold_steps needs a residual_base"),
 ])
 def test_bad_config_exits_2_before_any_folder(tmp_path, capsys, patch, needle):
     cfg = tmp_path / "bad.yaml"

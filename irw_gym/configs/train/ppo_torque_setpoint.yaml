@@ -1,0 +1,56 @@
+# PPO, torque mode, a SETPOINT residual over the sensor-only `feedback` controller: an
+# experiment (docs/control.md section 6), not the shipped policies' config. The policy's action
+# moves the PI's setpoint, radial + 0.02 rad x action x sign(curvature) per coupled pair
+# (residual_setpoint_rad), instead of being added to the PI's action, which the PI's integral
+# cancels within about 0.2 s; the policy decides every 25 env steps (0.5 s, residual_hold_steps),
+# wide exploration (log_std_init 0: a standard deviation of 20 mrad), on curves only and only
+# while a wheelset of the pair runs near its flange (residual_flange_ramp_m: the gate ramps in
+# from 3.5 to 5 mm of measured lateral displacement), priced as the shipped residuals
+# (residual_penalty 0.05 per env step). The envelope and its plant deviations as in
+# ppo_torque_envelope.yaml.
+default:
+  algo: ppo
+  policy: MlpPolicy
+  n_envs: 8
+  total_timesteps: 16000   # decisions (SB3 counts the wrapper's steps): 403 200 env steps
+  seed: 0
+  checkpoint_freq: 0
+  validation:
+    every_steps: 4000      # decisions
+    scenarios: 6
+  torch_threads: 1
+  residual_base: feedback
+  residual_curves_only: true
+  residual_flange_ramp_m: [0.0035, 0.005]
+  residual_penalty: 0.05
+  residual_hold_steps: 25
+  residual_setpoint_rad: 0.02
+  normalize:
+    norm_obs: true
+    norm_reward: true
+    clip_obs: 10.0
+  policy_kwargs:
+    net_arch: [128, 128]
+    activation_fn: tanh
+    log_std_init: 0.0
+    ortho_init: true
+  hyperparams:
+    learning_rate: 0.0003
+    n_steps: 32            # decisions x 8 envs = 256 decisions (6400 env steps, 128 s simulated) per update
+    batch_size: 64
+    n_epochs: 10
+    gamma: 0.9             # per decision (0.5 s): a horizon of about 5 s
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.0
+    vf_coef: 0.5
+    max_grad_norm: 0.5
+irw_gym/CoupledBogie-v0:
+  env_kwargs:
+    scenario: random        # the operating envelope (configs/envelope.yaml)
+    vary_parameters: true   # its plant deviations, told to no controller
+    randomize_sensors: true # per-episode sensor noise, bias and delay
+    action_mode: torque
+    coupling: coupled_eq7
+    observation_mode: sensors
+    control_frequency_hz: 50.0
