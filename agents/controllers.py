@@ -279,12 +279,13 @@ class ResidualWrapper(gym.Wrapper):
         """``hold_steps`` env steps with the same policy action (the base acting on each), or
         fewer if the episode ends; the reward is their sum."""
         total, charged = 0.0, 0.0
+        clipped = np.clip(np.asarray(action, dtype=np.float64), -1, 1)  # for the price
         for _ in range(self.hold_steps):
             gate = self.gate(self.env.unwrapped, self._obs)
             a = residual_env_action(self.base, self._obs, action, self.offset, self.scale, gate, self.setpoint_rad)
             obs, r, term, trunc, info = self.env.step(a)
             if self.penalty:
-                cost = self.penalty * float(np.mean((gate * np.clip(np.asarray(action, dtype=np.float64), -1, 1)) ** 2))
+                cost = self.penalty * float(np.mean((gate * clipped) ** 2))
                 r, charged = r - cost, charged + cost
             total += r
             self._obs = obs
@@ -674,7 +675,7 @@ class LearnedPolicy(Controller):
         self.base = base
         self.name = name
         self.path = path
-        self._held, self._since = None, 0
+        self._held, self._since = None, self.hold_steps  # the held policy action; the first predict asks the model
 
     @property
     def env_kwargs(self):
@@ -699,7 +700,7 @@ class LearnedPolicy(Controller):
 
     def bind(self, env) -> None:
         super().bind(env)
-        self._held, self._since = None, 0  # the held policy action (residual_hold_steps)
+        self._held, self._since = None, self.hold_steps  # a new episode: the next predict asks the model
         u = env.unwrapped
         self.check_vehicle(u.vehicle)
         if self.base is not None:
@@ -714,7 +715,7 @@ class LearnedPolicy(Controller):
         exp = self.model.observation_space.shape
         if obs.shape[-1:] != exp:
             raise ValueError(f"{self.name}: observation of shape {obs.shape}, the policy expects {exp}")
-        if self.hold_steps == 1 or self._held is None or self._since >= self.hold_steps:
+        if self._since >= self.hold_steps:
             act, state = self.model.predict(self.normalize(obs), state=state, episode_start=episode_start,
                                             deterministic=deterministic)
             self._held, self._since = act, 0
