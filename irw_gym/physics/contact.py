@@ -27,13 +27,31 @@ Per wheel and contact zone (tread, flange) of irw_gym.physics.profiles' contact 
 Stiff creep damping and linearly-implicit integration. The creep forces are, to first
 order, viscous with coefficients f/V (f = G c^2 C_ij ~ 5e6 N): at 10 km/h that is a time
 constant well below the 0.5 ms step for the wheel spin and the wheelset lateral motion.
-They are integrated linearly-implicitly: for each carrier's lateral and (solid) yaw
-motion and for each rotor's spin, a MuJoCo actuator named ``*_creep_*`` gets the tangent
-creep coefficient as a velocity gain (``gainprm[2] = -c``) and the constant bias
+They are integrated linearly-implicitly: for each carrier's lateral, longitudinal and yaw
+motion and for each rotor's spin, a MuJoCo actuator named ``*_creep_*`` gets a creep
+coefficient c as a velocity gain (``gainprm[2] = -c``) and the constant bias
 ``biasprm[0] = +c v_n``. Its force at the current velocity is exactly zero, so the applied
 force stays the full nonlinear creep force computed here, while MuJoCo's implicitfast
 integrator treats ``-c (v_{n+1} - v_n)``: a backward-Euler correction that removes the
 step-size limit of these modes without changing any steady state.
+
+c is the tangent coefficient -dF/dxi; longitudinally the larger of it and the secant one
+|F_x / xi_x| (at most Kalker's linear G a b C11; equal to the tangent in the linear range),
+and the longitudinal creep enters three dampers: the rotor's spin, the carrier's
+longitudinal translation and its yaw (IRW carriers too: there the two wheels' opposed
+longitudinal forces yaw the light axle bridge). With the tangent and the spin damper alone
+(as up to 2026-12-21) a saturated contact was not damped: where the force is at mu N its
+slope is nearly zero, and one 0.5 ms step of an IRW wheel (mu N r / J ~ 190 rad/s^2) with
+its bridge's yaw and surge moved xi_x by about 0.02 m/s / V, across the whole linear range
+below about 20 km/h. The wheel then jumped from one saturated side to the other at every
+step, a period-2 limit cycle with mu N of longitudinal force on a wheel that rolls freely:
+on centred tangent track 1335 N of IRW wear number at 5 km/h, 845 N at 8 km/h, 456 N at
+15 km/h against 7 N at 40 km/h (now 22 N at 5 km/h, 6.7-6.9 N from 8 km/h up). With the secant, one step takes
+xi_x to xi_n / (1 + dt c / m) of the same sign: monotone for any saturating law, whatever V
+(``tests/physics/test_simulator.py``: an IRW wheelset rolls freely at walking pace).
+Laterally the secant is no bound: F_y carries the spin term, so |F_y / xi_y| is unbounded
+near xi_y = 0 (5e7 N at a flange root), and that much damping on the carrier's lateral
+velocity changes the curve-entry transient and the state it ends in.
 
 Suspension elements: 3-axis spring-dampers between two bodies (diagonal in the upper
 body's frame) with optional rotational terms and a static preload.
@@ -73,8 +91,8 @@ WI_N = 4
 WF_SIDE, WF_REF, WF_MEFF, WF_R0 = 0, 1, 4, 5
 WF_N = 6
 # wheelset int block: carrier body, lateral damper actuator, yaw damper actuator (-1 none), is_irw
-SI_CARRIER, SI_LATACT, SI_YAWACT, SI_IRW = 0, 1, 2, 3
-SI_N = 4
+SI_CARRIER, SI_LATACT, SI_YAWACT, SI_IRW, SI_LONACT = 0, 1, 2, 3, 4
+SI_N = 5
 # track rows (the track is packed as a (TR_N, n_samples) array); TR_COSH, TR_SINH, TR_COSC,
 # TR_SINC: cos and sin of the grid headings and cant angles (track.grid_cos_sin), appended by
 # Simulator._pack_kernel; between grid points the kernel rotates them (track.rotate_cs)
@@ -319,11 +337,9 @@ def wheel_rail_kernel(
         if not (abs(lat) < prm[P_LATLIMIT]):
             status = STATUS_LATERAL
         # creep-damper accumulators are reset per wheelset below
-        la = ws_i[k, SI_LATACT]
-        gainprm[la, 2] = 0.0
-        ya = ws_i[k, SI_YAWACT]
-        if ya >= 0:
-            gainprm[ya, 2] = 0.0
+        gainprm[ws_i[k, SI_LATACT], 2] = 0.0
+        gainprm[ws_i[k, SI_LONACT], 2] = 0.0
+        gainprm[ws_i[k, SI_YAWACT], 2] = 0.0
         # extra vertical load (single-wheelset validation model)
         if prm[P_EXTRA_LOAD] != 0.0:
             xfrc[c, 2] -= prm[P_EXTRA_LOAD]
@@ -519,16 +535,21 @@ def wheel_rail_kernel(
             f1 = N * nc1 + Fx * ty + Fy * lc1
             f2 = N * nc2 + Fy * lc2
             _apply(xfrc, xipos, rot, qx, qy, qz, f0, f1, f2, Mz * nc0, Mz * nc1, Mz * nc2)
-            # implicit creep damping coefficients [N s/m] and lever arms
+            # implicit creep damping coefficients [N s/m] and lever arms; longitudinally the
+            # larger of the tangent and the secant creep coefficient, at most Kalker's linear
+            # one (module docstring: with the tangent alone a saturated contact chatters at
+            # walking pace)
+            if xix != 0.0:
+                kx = max(kx, min(abs(Fx / xix), prm[P_G] * a * b * C11))
             cxv = kx / V
             cyv = ky / V
             gainprm[wh_i[w, WI_SPINACT], 2] -= cxv * rr * rr
             ly = lc0 * xmat[c, 1] + lc1 * xmat[c, 4] + lc2 * xmat[c, 7]
             gainprm[ws_i[k, SI_LATACT], 2] -= cyv * ly * ly
-            ya = ws_i[k, SI_YAWACT]
-            if ya >= 0:
-                arm = (qx - xpos[c, 0]) * xmat[c, 1] + (qy - xpos[c, 1]) * xmat[c, 4] + (qz - xpos[c, 2]) * xmat[c, 7]
-                gainprm[ya, 2] -= cxv * arm * arm
+            lx = tx * xmat[c, 0] + ty * xmat[c, 3]  # the track tangent on the carrier's x axis
+            gainprm[ws_i[k, SI_LONACT], 2] -= cxv * lx * lx
+            arm = (qx - xpos[c, 0]) * xmat[c, 1] + (qy - xpos[c, 1]) * xmat[c, 4] + (qz - xpos[c, 2]) * xmat[c, 7]
+            gainprm[ws_i[k, SI_YAWACT], 2] -= cxv * arm * arm
             # outputs
             out_w[w, OW_Q] += f0 * u0_ + f1 * u1_ + f2 * u2_
             out_w[w, OW_Y] += -side * (f0 * n0 + f1 * n1 + f2 * n2)
@@ -560,11 +581,8 @@ def wheel_rail_kernel(
             status = STATUS_LATERAL
     # constant biases cancel the damper forces at the current velocity (net zero explicit force)
     for k in range(nws):
-        la = ws_i[k, SI_LATACT]
-        biasprm[la, 0] = -gainprm[la, 2] * act_vel[la]
-        ya = ws_i[k, SI_YAWACT]
-        if ya >= 0:
-            biasprm[ya, 0] = -gainprm[ya, 2] * act_vel[ya]
+        for a_ in (ws_i[k, SI_LATACT], ws_i[k, SI_LONACT], ws_i[k, SI_YAWACT]):
+            biasprm[a_, 0] = -gainprm[a_, 2] * act_vel[a_]
     for w in range(nwh):
         sa_ = wh_i[w, WI_SPINACT]
         biasprm[sa_, 0] = -gainprm[sa_, 2] * act_vel[sa_]

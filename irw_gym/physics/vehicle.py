@@ -26,7 +26,7 @@ Structure of the models (every body, joint, site and actuator named):
   torque [N m] or a stiffness [N m/rad], first-order lag), both site actuators between the
   two frames (``site``/``refsite``), so they act only on the relative yaw and as an exact
   equal-and-opposite pair. Numerical "creep damper" actuators (``*_creep_lat``,
-  ``*_creep_yaw``, ``*_creep_spin``) carry the linearly-implicit part of the stiff creep
+  ``*_creep_lon``, ``*_creep_yaw``, ``*_creep_spin``) carry the linearly-implicit part of the stiff creep
   damping (see irw_gym.physics.contact); they add no net force.
 
 Body frames: every body's origin is at its centre of mass; car bodies, frames and carriers
@@ -90,10 +90,11 @@ class WheelsetLayout:
     carrier: str  # the non-rotating body: IRW axle bridge or solid-wheelset axle box
     rotors: tuple[str, ...]  # IRW: (left, right) wheels; solid: (rotor,)
     creep_lat: str  # creep-damper actuators (irw_gym.physics.contact): lateral,
-    creep_yaw: str  # yaw (solid wheelsets only; "" for IRW),
+    creep_yaw: str  # yaw,
     creep_spin: tuple[str, ...]  # spin of each rotor
     x_nominal_m: float  # longitudinal position in the straight train, front wheelset at 0, negative behind
     static_wheel_load_N: float
+    creep_lon: str = ""  # creep-damper actuator: longitudinal (the carrier's translation)
 
 
 @dataclass(frozen=True)
@@ -336,20 +337,24 @@ def add_wheelset(spec: mujoco.MjSpec, p: VehicleParams, ws_name: str, carrier_na
 
 
 def add_creep_dampers(spec: mujoco.MjSpec, ws_name: str, carrier_name: str, rotors,
-                      irw: bool) -> tuple[str, str, tuple[str, ...]]:
+                      irw: bool) -> tuple[str, str, str, tuple[str, ...]]:
     """The numerical creep-damper actuators of one wheelset (see irw_gym.physics.contact).
 
-    Returns their names: (lateral, yaw or "" for IRW, spin of each rotor).
+    Returns their names: (lateral, longitudinal, yaw, spin of each rotor).
     """
     lat = spec.add_actuator(name=f"{ws_name}_creep_lat", trntype=mujoco.mjtTrn.mjTRN_SITE, target=f"{carrier_name}_site")
     lat.gear = [0, 1, 0, 0, 0, 0]
     _damper(lat)
-    yaw_name = ""
-    if not irw:
-        yaw = spec.add_actuator(name=f"{ws_name}_creep_yaw", trntype=mujoco.mjtTrn.mjTRN_SITE, target=f"{carrier_name}_site")
-        yaw.gear = [0, 0, 0, 0, 0, 1]
-        _damper(yaw)
-        yaw_name = yaw.name
+    # the carrier's longitudinal translation: the longitudinal creep forces of both wheels act on
+    # it as on the rotors' spin (irw_gym.physics.contact, "Stiff creep damping")
+    lon = spec.add_actuator(name=f"{ws_name}_creep_lon", trntype=mujoco.mjtTrn.mjTRN_SITE, target=f"{carrier_name}_site")
+    lon.gear = [1, 0, 0, 0, 0, 0]
+    _damper(lon)
+    # the carrier's yaw, IRW included: there the two wheels' longitudinal creep forces, opposed,
+    # yaw the light axle bridge; left explicit, bridge yaw and wheel spins chatter at walking pace
+    yaw = spec.add_actuator(name=f"{ws_name}_creep_yaw", trntype=mujoco.mjtTrn.mjTRN_SITE, target=f"{carrier_name}_site")
+    yaw.gear = [0, 0, 0, 0, 0, 1]
+    _damper(yaw)
     spins = []
     for rotor in rotors:
         # on the rotor's ABSOLUTE rotation about its axle (a site transmission, reaction into the
@@ -362,7 +367,7 @@ def add_creep_dampers(spec: mujoco.MjSpec, ws_name: str, carrier_name: str, roto
         spin.gear = [0, 0, 0, 0, 1, 0]
         _damper(spin)
         spins.append(spin.name)
-    return lat.name, yaw_name, tuple(spins)
+    return lat.name, lon.name, yaw.name, tuple(spins)
 
 
 def _damper(act: mujoco.MjsActuator) -> None:
@@ -499,8 +504,8 @@ def with_creep_dampers(spec: mujoco.MjSpec, wheelsets) -> list[WheelsetLayout]:
     """Add the creep dampers of every wheelset (after all other actuators) and record their names."""
     out = []
     for ws in wheelsets:
-        lat, yaw, spin = add_creep_dampers(spec, ws.name, ws.carrier, ws.rotors, ws.irw)
-        out.append(replace(ws, creep_lat=lat, creep_yaw=yaw, creep_spin=spin))
+        lat, lon, yaw, spin = add_creep_dampers(spec, ws.name, ws.carrier, ws.rotors, ws.irw)
+        out.append(replace(ws, creep_lat=lat, creep_lon=lon, creep_yaw=yaw, creep_spin=spin))
     return out
 
 
@@ -519,7 +524,7 @@ def build_wheelset(
     spec = new_spec(p, "irw_wheelset" if irw else "solid_wheelset")
     name = "ws"
     carrier, rotors, mass = add_wheelset(spec, p, name, f"{name}_carrier", 0.0, irw)
-    lat, yaw, spin = add_creep_dampers(spec, name, carrier.name, rotors, irw)
+    lat, lon, yaw, spin = add_creep_dampers(spec, name, carrier.name, rotors, irw)
     model = spec.compile()
     # Free wheelset: nothing holds the non-rotating carrier's pitch, so restrain it to the
     # world (rotation about y only; valid on tangent track, the validation case).
@@ -528,7 +533,7 @@ def build_wheelset(
                                p.simulation.bridge_pitch_damping_Nms_per_rad),)
     info = WheelsetLayout(
         name=name, irw=irw, bogie="", frame="", car="", carrier=carrier.name, rotors=rotors, creep_lat=lat,
-        creep_yaw=yaw, creep_spin=spin, x_nominal_m=0.0, static_wheel_load_N=0.5 * (mass * GRAVITY_M_S2 + extra_load_N),
+        creep_lon=lon, creep_yaw=yaw, creep_spin=spin, x_nominal_m=0.0, static_wheel_load_N=0.5 * (mass * GRAVITY_M_S2 + extra_load_N),
     )
     layout = TrainLayout(
         name=spec.modelname, wheelsets=(info,), springs=springs, couplings=(), cars=(), articulations=(), frames=(),

@@ -81,8 +81,9 @@ def test_channels_are_the_accessors_bit_for_bit(vehicle, scenario):
             if name in BLAS_CHANNELS and not fused:
                 # another BLAS kernel (OpenBLAS picks one per processor: on AMD Zen its 3-vector
                 # dot is not the FMA chain) rounds each dot differently; the lateral acceleration
-                # sums several of them: within a few ulp
-                np.testing.assert_array_almost_equal_nulp(got, want, nulp=4)
+                # sums several of them: within a few ulp of the terms (O(1) rad, O(10) m/s^2),
+                # not of a result that cancels to near zero
+                np.testing.assert_allclose(got, want, rtol=1e-14, atol=1e-13)
             else:
                 assert got.tobytes() == want.tobytes(), (k, name, got, want)
             checked += 1

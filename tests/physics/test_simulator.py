@@ -185,3 +185,29 @@ def test_restart_is_a_freshly_built_simulator_bit_for_bit(kw):
         used.set_command(u)
         assert fresh.step(400) and used.step(400)
         assert _every_state(used).tobytes() == _every_state(fresh).tobytes()
+
+
+@pytest.mark.parametrize("speed_kmh, offset_m", [(5.0, 0.0), (8.0, 0.005), (15.0, 0.0)])
+def test_an_irw_wheelset_rolls_freely_at_walking_pace(speed_kmh, offset_m):
+    """A wheel on a free bearing carries no longitudinal creep force in steady rolling on
+    tangent track (nothing drives or brakes it; no bearing friction in the model), at any
+    speed. At walking pace one 0.5 ms step of a saturated contact spans the whole linear creep
+    range; with the tangent creep coefficient alone in the implicit creep dampers, and no
+    damper on the IRW bridge's yaw and surge, the wheels chattered between +-mu N (11.3 kN) from
+    step to step, with |xi_x| = 0.02 m/s / V and up to 1.3 kN of IRW wear number on centred
+    tangent track (irw_gym.physics.contact, "Stiff creep damping"). After 4 s (the 5 mm
+    initial offset has mostly decayed) every IRW wheel's longitudinal creepage and force are
+    those of free rolling, at every physics step."""
+    from irw_gym.physics import contact as K
+
+    sc = Scenario(track="tangent", speed_kmh=speed_kmh, tangent_m=60.0, initial_offset_m=offset_m)
+    sim = Simulator.from_scenario(sc, coupling="coupled")
+    sim.step(int(4.0 / sim.dt))
+    irw = np.flatnonzero(sim.wheelset_irw)
+    wheels = np.concatenate([2 * irw, 2 * irw + 1])
+    n_static = sim.out_w[wheels, K.OW_Q]
+    assert np.all(n_static > 2e4)  # every IRW wheel on its rail
+    for k in range(40):  # over 40 consecutive physics steps (a chatter has period 2)
+        sim.step(1)
+        assert np.all(np.abs(sim.out_w[wheels, K.OW_XIX]) < 2e-4), sim.out_w[wheels, K.OW_XIX]
+        assert np.all(np.abs(sim.out_w[wheels, K.OW_FX]) < 0.01 * 0.3 * n_static), sim.out_w[wheels, K.OW_FX]

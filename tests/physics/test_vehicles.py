@@ -23,7 +23,8 @@ ROOT = Path(__file__).resolve().parents[2]
 
 # The three-car model as it was before the vehicle seam (names in model order): the seam must
 # not change it (same bodies, joints, actuators, in the same order; the compiled model of
-# that commit and of this one were byte-identical, mj_saveModel).
+# that commit and of this one were byte-identical, mj_saveModel). Since 2026-12-21 every
+# wheelset has a longitudinal and a yaw creep damper too (irw_gym.physics.contact).
 THREE_CAR_BODIES = (
     "world car1 car2 car3 bogieA_frame bogieA_ws1_carrier bogieA_ws1_rotor bogieA_ws2_carrier bogieA_ws2_rotor "
     "bogie1_frame bogie1_bridge bogie1_wheel_left bogie1_wheel_right bogie2_frame bogie2_bridge bogie2_wheel_left "
@@ -32,12 +33,15 @@ THREE_CAR_BODIES = (
     "bogieB_ws2_rotor").split()
 THREE_CAR_ACTUATORS = (
     "couplingI_spring couplingI_actuator couplingII_spring couplingII_actuator bogieA_ws1_creep_lat "
-    "bogieA_ws1_creep_yaw bogieA_ws1_rotor_creep_spin bogieA_ws2_creep_lat bogieA_ws2_creep_yaw "
-    "bogieA_ws2_rotor_creep_spin bogie1_creep_lat bogie1_wheel_left_creep_spin bogie1_wheel_right_creep_spin "
-    "bogie2_creep_lat bogie2_wheel_left_creep_spin bogie2_wheel_right_creep_spin bogie3_creep_lat "
-    "bogie3_wheel_left_creep_spin bogie3_wheel_right_creep_spin bogie4_creep_lat bogie4_wheel_left_creep_spin "
-    "bogie4_wheel_right_creep_spin bogieB_ws1_creep_lat bogieB_ws1_creep_yaw bogieB_ws1_rotor_creep_spin "
-    "bogieB_ws2_creep_lat bogieB_ws2_creep_yaw bogieB_ws2_rotor_creep_spin").split()
+    "bogieA_ws1_creep_lon bogieA_ws1_creep_yaw bogieA_ws1_rotor_creep_spin bogieA_ws2_creep_lat "
+    "bogieA_ws2_creep_lon bogieA_ws2_creep_yaw bogieA_ws2_rotor_creep_spin bogie1_creep_lat bogie1_creep_lon "
+    "bogie1_creep_yaw bogie1_wheel_left_creep_spin bogie1_wheel_right_creep_spin bogie2_creep_lat "
+    "bogie2_creep_lon bogie2_creep_yaw bogie2_wheel_left_creep_spin bogie2_wheel_right_creep_spin "
+    "bogie3_creep_lat bogie3_creep_lon bogie3_creep_yaw bogie3_wheel_left_creep_spin "
+    "bogie3_wheel_right_creep_spin bogie4_creep_lat bogie4_creep_lon bogie4_creep_yaw "
+    "bogie4_wheel_left_creep_spin bogie4_wheel_right_creep_spin bogieB_ws1_creep_lat bogieB_ws1_creep_lon "
+    "bogieB_ws1_creep_yaw bogieB_ws1_rotor_creep_spin bogieB_ws2_creep_lat bogieB_ws2_creep_lon "
+    "bogieB_ws2_creep_yaw bogieB_ws2_rotor_creep_spin").split()
 
 
 def _names(m, obj, n):
