@@ -40,12 +40,15 @@ R150_V10 = Scenario(name="r150_v10", track="curve", radius_m=150.0, speed_kmh=10
                     transition_m=30.0, curve_m=40.0, tangent_after_m=30.0)
 R600_V70 = Scenario(name="r600_v70", track="curve", radius_m=600.0, speed_kmh=70.0, cant_mm=80.0, tangent_m=40.0,
                     transition_m=40.0, curve_m=80.0, tangent_after_m=30.0)
+# walking pace on tangent track: where the IRW wheels' longitudinal creep chattered from step to
+# step before the creep-damper fix of 2026-12-21 (irw_gym/physics/contact.py)
+TANGENT_V8 = PAPER_TANGENT.replace(name="tangent_v8", speed_kmh=8.0)
 CASES = [
     ("paper_curve", PAPER_CURVE, "coupled"), ("paper_curve", PAPER_CURVE, "single_axle"),
     ("paper_curve", PAPER_CURVE, "two_axle"),
     ("paper_tangent", PAPER_TANGENT, "coupled"), ("paper_tangent", PAPER_TANGENT, "single_axle"),
     ("paper_tangent", PAPER_TANGENT, "two_axle"),
-    ("r150_v10", R150_V10, "coupled"), ("r600_v70", R600_V70, "coupled"),
+    ("r150_v10", R150_V10, "coupled"), ("r600_v70", R600_V70, "coupled"), ("tangent_v8", TANGENT_V8, "coupled"),
 ]
 
 

@@ -5,448 +5,546 @@ results:
   55d8e58d8bfb5d96:
     name: corner00
     vehicle: three_car
-    k_psi_N_m_per_rad: 1300499.9999999998
-    k_psi_over_eq7: 3.0
-    score: 5.304252541869975
+    k_psi_N_m_per_rad: 82791.13293846027
+    k_psi_over_eq7: 0.19098300562505255
+    score: 4.957720494382791
     evaluations: 13
   d10ed53040549899:
     name: corner01
     vehicle: three_car
-    k_psi_N_m_per_rad: 1300499.9999999998
-    k_psi_over_eq7: 3.0
-    score: 7.649267985477193
+    k_psi_N_m_per_rad: 0.0
+    k_psi_over_eq7: 0.0
+    score: 9.253396377443972
     evaluations: 13
   bc8e4b6c1c922482:
     name: corner02
     vehicle: three_car
-    k_psi_N_m_per_rad: 231815.17222768877
-    k_psi_over_eq7: 0.5347524157501472
-    score: 4.54566597026848
+    k_psi_N_m_per_rad: 143269.65554462236
+    k_psi_over_eq7: 0.3304951684997056
+    score: 4.746408976310001
     evaluations: 13
   f2022e627bf42bf0:
     name: corner03
     vehicle: three_car
-    k_psi_N_m_per_rad: 346800.0
-    k_psi_over_eq7: 0.8000000000000002
-    score: 5.606241771875863
+    k_psi_N_m_per_rad: 102335.46824615882
+    k_psi_over_eq7: 0.2360679774997897
+    score: 7.033311726391125
     evaluations: 13
   fef1cc8a256ec951:
     name: corner04
     vehicle: three_car
     k_psi_N_m_per_rad: 1300499.9999999998
     k_psi_over_eq7: 3.0
-    score: 4.27196567899669
+    score: 4.271162505267171
     evaluations: 13
   badcfabf9e57ea93:
     name: corner05
     vehicle: three_car
     k_psi_N_m_per_rad: 165582.26587692054
     k_psi_over_eq7: 0.3819660112501051
-    score: 5.9491651054918595
+    score: 5.9324524714519615
     evaluations: 13
   577602eaa3c12ea6:
     name: corner06
     vehicle: three_car
     k_psi_N_m_per_rad: 1300499.9999999998
     k_psi_over_eq7: 3.0
-    score: 4.626233005390684
+    score: 4.627523077003567
     evaluations: 13
   09f319e197fbb996:
     name: corner07
     vehicle: three_car
     k_psi_N_m_per_rad: 297125.3202369238
     k_psi_over_eq7: 0.6854101966249685
-    score: 6.549182230116968
+    score: 6.55924701519389
     evaluations: 13
   ee455de34c691d73:
     name: corner08
     vehicle: three_car
     k_psi_N_m_per_rad: 0.0
     k_psi_over_eq7: 0.0
-    score: 1.4035184583855989
+    score: 8.7021234233068
     evaluations: 13
   4207874e79405dfd:
     name: corner09
     vehicle: three_car
-    k_psi_N_m_per_rad: 0.0
-    k_psi_over_eq7: 0.0
-    score: 2.472101266335632
+    k_psi_N_m_per_rad: 567458.8670615397
+    k_psi_over_eq7: 1.3090169943749475
+    score: 11.77909065391934
     evaluations: 13
   b4c35774e5dcc342:
     name: corner10
     vehicle: three_car
-    k_psi_N_m_per_rad: 31623.39881538086
-    k_psi_over_eq7: 0.0729490168751577
-    score: 1.3668516983903776
+    k_psi_N_m_per_rad: 0.0
+    k_psi_over_eq7: 0.0
+    score: 9.820368550248313
     evaluations: 13
   22508cb9b92a6f83:
     name: corner11
     vehicle: three_car
-    k_psi_N_m_per_rad: 31623.39881538086
-    k_psi_over_eq7: 0.0729490168751577
-    score: 2.4491943206950366
+    k_psi_N_m_per_rad: 650249.9999999999
+    k_psi_over_eq7: 1.5
+    score: 13.322765054455779
     evaluations: 13
   ef6b529809cb5fc3:
     name: corner12
     vehicle: three_car
     k_psi_N_m_per_rad: 0.0
     k_psi_over_eq7: 0.0
-    score: 6.627105489784122
+    score: 6.625690359301111
     evaluations: 13
   8048edca96ddfeb8:
     name: corner13
     vehicle: three_car
-    k_psi_N_m_per_rad: 650249.9999999999
-    k_psi_over_eq7: 1.5
-    score: 9.308906819197968
+    k_psi_N_m_per_rad: 1300499.9999999998
+    k_psi_over_eq7: 3.0
+    score: 9.308521723232703
     evaluations: 13
   02374212a146cd14:
     name: corner14
     vehicle: three_car
     k_psi_N_m_per_rad: 0.0
     k_psi_over_eq7: 0.0
-    score: 7.179361204508707
+    score: 7.17962322072468
     evaluations: 13
   ef1b435f4a90afda:
     name: corner15
     vehicle: three_car
     k_psi_N_m_per_rad: 1300499.9999999998
     k_psi_over_eq7: 3.0
-    score: 10.512351975206323
+    score: 10.512316439142252
     evaluations: 13
   6d20e48ea9bc7624:
     name: corner16
     vehicle: three_car
-    k_psi_N_m_per_rad: 247450.64047384763
-    k_psi_over_eq7: 0.5708203932499369
-    score: 2.3498958038582347
+    k_psi_N_m_per_rad: 433499.99999999994
+    k_psi_over_eq7: 1.0
+    score: 1.0613514585765467
     evaluations: 13
   002e12b88c30f57f:
     name: corner17
     vehicle: three_car
-    k_psi_N_m_per_rad: 1300499.9999999998
-    k_psi_over_eq7: 3.0
-    score: 2.3499965087430676
+    k_psi_N_m_per_rad: 433499.99999999994
+    k_psi_over_eq7: 1.0
+    score: 1.0613514237583885
     evaluations: 13
   b0f06f98d0885920:
     name: corner18
     vehicle: three_car
-    k_psi_N_m_per_rad: 216749.99999999997
-    k_psi_over_eq7: 0.5
-    score: 1.0399361175370203
+    k_psi_N_m_per_rad: 687845.6162553937
+    k_psi_over_eq7: 1.5867257583746108
+    score: 0.981252920538063
     evaluations: 13
   ac7709163f57e7ef:
     name: corner19
     vehicle: three_car
-    k_psi_N_m_per_rad: 216749.99999999997
-    k_psi_over_eq7: 0.5
-    score: 1.0399361175371644
+    k_psi_N_m_per_rad: 687845.6162553937
+    k_psi_over_eq7: 1.5867257583746108
+    score: 0.9812529205384168
+    evaluations: 13
+  9e89856db765fb03:
+    name: curve_irregular
+    vehicle: three_car
+    k_psi_N_m_per_rad: 336566.4531753841
+    k_psi_over_eq7: 0.7763932022500211
+    score: 1.2713307836699037
+    evaluations: 13
+  7085a87cd2496ce1:
+    name: curve_irregular_fra4
+    vehicle: three_car
+    k_psi_N_m_per_rad: 405961.6994076904
+    k_psi_over_eq7: 0.9364745084375788
+    score: 2.5615212305038
     evaluations: 13
   e3912d414d2d0079:
     name: env00
     vehicle: three_car
-    k_psi_N_m_per_rad: 428098.078578457
-    k_psi_over_eq7: 0.9875388202501894
-    score: 0.42640866572720587
-    evaluations: 18
+    k_psi_N_m_per_rad: 498524.9999999999
+    k_psi_over_eq7: 1.15
+    score: 0.42947003413487617
+    evaluations: 13
   08c4e58d288fd32c:
     name: env01
     vehicle: three_car
-    k_psi_N_m_per_rad: 73018.96528461101
-    k_psi_over_eq7: 0.168440519687684
-    score: 5.9630020602193285
-    evaluations: 18
+    k_psi_N_m_per_rad: 0.0
+    k_psi_over_eq7: 0.0
+    score: 6.606867206531506
+    evaluations: 13
   5038b3b515e8d175:
     name: env02
     vehicle: three_car
-    k_psi_N_m_per_rad: 1300499.9999999998
-    k_psi_over_eq7: 3.0
-    score: 1.4125651641537387
+    k_psi_N_m_per_rad: 0.0
+    k_psi_over_eq7: 0.0
+    score: 8.071091422233053
     evaluations: 13
   3a9ce78ff5243102:
     name: env03
     vehicle: three_car
-    k_psi_N_m_per_rad: 349215.8127015364
-    k_psi_over_eq7: 0.8055728090000841
-    score: 0.1734653968746271
+    k_psi_N_m_per_rad: 387734.18729846354
+    k_psi_over_eq7: 0.894427190999916
+    score: 0.16374155304887444
     evaluations: 13
   425ce80ccd1c6bdc:
     name: env04
     vehicle: three_car
-    k_psi_N_m_per_rad: 431545.56646923005
-    k_psi_over_eq7: 0.9954915028125262
-    score: 0.749496343732455
+    k_psi_N_m_per_rad: 415733.86706153967
+    k_psi_over_eq7: 0.9590169943749475
+    score: 0.750629659223772
     evaluations: 13
   109032af5dc3ffe9:
     name: env05
     vehicle: three_car
     k_psi_N_m_per_rad: 187542.41388615558
     k_psi_over_eq7: 0.4326237921249264
-    score: 0.7561909908908458
+    score: 0.7558318482320159
     evaluations: 13
   cc719dc2e093b3bf:
     name: env06
     vehicle: three_car
     k_psi_N_m_per_rad: 484667.73412307934
     k_psi_over_eq7: 1.118033988749895
-    score: 0.17212555442057204
+    score: 0.17237008494674289
     evaluations: 13
   2c446b94c1246859:
     name: env07
     vehicle: three_car
-    k_psi_N_m_per_rad: 615531.5756169091
-    k_psi_over_eq7: 1.4199113624380835
-    score: 0.2011576958138887
+    k_psi_N_m_per_rad: 516291.1329384602
+    k_psi_over_eq7: 1.1909830056250525
+    score: 0.1945516363624411
     evaluations: 13
   4f3763e3b1d50f12:
     name: env08
     vehicle: three_car
     k_psi_N_m_per_rad: 187542.41388615558
     k_psi_over_eq7: 0.4326237921249264
-    score: 10.953988342054929
+    score: 10.846356128702311
     evaluations: 13
   90f8a3b9254508c7:
     name: env09
     vehicle: three_car
     k_psi_N_m_per_rad: 0.0
     k_psi_over_eq7: 0.0
-    score: 6.239831453344798
+    score: 6.243236478543673
     evaluations: 13
   02e957db58701ed8:
     name: env10
     vehicle: three_car
     k_psi_N_m_per_rad: 187542.41388615558
     k_psi_over_eq7: 0.4326237921249264
-    score: 3.0328672502309404
+    score: 2.106992383109623
     evaluations: 13
   7fc6bd9ee2c8a171:
     name: env11
     vehicle: three_car
-    k_psi_N_m_per_rad: 216749.99999999997
-    k_psi_over_eq7: 0.5
-    score: 0.8210088052853408
+    k_psi_N_m_per_rad: 431545.56646923005
+    k_psi_over_eq7: 0.9954915028125262
+    score: 0.8539956359852543
     evaluations: 13
   146b1a347930e59d:
     name: env12
     vehicle: three_car
     k_psi_N_m_per_rad: 51167.73412307941
     k_psi_over_eq7: 0.11803398874989485
-    score: 11.176088168428596
+    score: 11.188223945029293
     evaluations: 13
   86e1ebe06b1c6e65:
     name: env13
     vehicle: three_car
-    k_psi_N_m_per_rad: 247450.64047384763
-    k_psi_over_eq7: 0.5708203932499369
-    score: 1.4634959572434192
+    k_psi_N_m_per_rad: 1052126.601184619
+    k_psi_over_eq7: 2.427050983124842
+    score: 1.1660183412059388
     evaluations: 13
   6f3e476d3ef15d9e:
     name: env14
     vehicle: three_car
-    k_psi_N_m_per_rad: 102335.46824615882
-    k_psi_over_eq7: 0.2360679774997897
-    score: 0.7801300666795674
+    k_psi_N_m_per_rad: 285398.71905230463
+    k_psi_over_eq7: 0.6583592135001262
+    score: 0.7677113899440691
     evaluations: 13
   c7e0357566e21283:
     name: env15
     vehicle: three_car
-    k_psi_N_m_per_rad: 484667.73412307934
-    k_psi_over_eq7: 1.118033988749895
-    score: 1.437784530412758
+    k_psi_N_m_per_rad: 379916.4531753841
+    k_psi_over_eq7: 0.876393202250021
+    score: 1.4358552566434128
     evaluations: 13
   1f5d735931165352:
     name: env16
     vehicle: three_car
     k_psi_N_m_per_rad: 31623.39881538086
     k_psi_over_eq7: 0.0729490168751577
-    score: 6.417373242518401
+    score: 6.411574515497829
     evaluations: 13
   1918653b250eb0e8:
     name: env17
     vehicle: three_car
     k_psi_N_m_per_rad: 297125.3202369238
     k_psi_over_eq7: 0.6854101966249685
-    score: 4.863035261208208
+    score: 4.862132196628981
     evaluations: 13
   855fc87b24aec570:
     name: env18
     vehicle: three_car
     k_psi_N_m_per_rad: 567458.8670615397
     k_psi_over_eq7: 1.3090169943749475
-    score: 0.15839067956066227
+    score: 0.16220409922997447
     evaluations: 13
   621a36f4e3a0b7ae:
     name: env19
     vehicle: three_car
-    k_psi_N_m_per_rad: 387734.18729846354
-    k_psi_over_eq7: 0.894427190999916
-    score: 0.5156643801098337
+    k_psi_N_m_per_rad: 400383.54682461586
+    k_psi_over_eq7: 0.923606797749979
+    score: 0.5234221561244894
     evaluations: 13
   b86d4591dcffab3f:
     name: env20
     vehicle: three_car
     k_psi_N_m_per_rad: 0.0
     k_psi_over_eq7: 0.0
-    score: 9.494547535343619
+    score: 9.530900066795443
     evaluations: 13
   8e9e69b8cdd7acf0:
     name: env21
     vehicle: three_car
     k_psi_N_m_per_rad: 0.0
     k_psi_over_eq7: 0.0
-    score: 13.11179969130969
+    score: 13.101840110955239
     evaluations: 13
   5ff2d42af8962f70:
     name: env22
     vehicle: three_car
-    k_psi_N_m_per_rad: 51167.73412307941
-    k_psi_over_eq7: 0.11803398874989485
-    score: 6.824486748384152
+    k_psi_N_m_per_rad: 82791.13293846027
+    k_psi_over_eq7: 0.19098300562505255
+    score: 6.876033160089405
     evaluations: 13
   c5501152dcad60dc:
     name: env23
     vehicle: three_car
-    k_psi_N_m_per_rad: 650249.9999999999
-    k_psi_over_eq7: 1.5
-    score: 3.52054427295107
+    k_psi_N_m_per_rad: 433499.99999999994
+    k_psi_over_eq7: 1.0
+    score: 3.9594020153160265
     evaluations: 13
   ee6ebcb7d39a5c39:
     name: env24
     vehicle: three_car
-    k_psi_N_m_per_rad: 498524.9999999999
-    k_psi_over_eq7: 1.15
-    score: 0.15345047750658422
+    k_psi_N_m_per_rad: 484667.73412307934
+    k_psi_over_eq7: 1.118033988749895
+    score: 0.16081136697539578
     evaluations: 13
   4b4a327fcab02319:
     name: env25
     vehicle: three_car
-    k_psi_N_m_per_rad: 390149.99999999994
-    k_psi_over_eq7: 0.9
-    score: 9.544898986854347
+    k_psi_N_m_per_rad: 303449.99999999994
+    k_psi_over_eq7: 0.7
+    score: 9.54871880943292
     evaluations: 13
   abf82a56a19861fb:
     name: env26
     vehicle: three_car
-    k_psi_N_m_per_rad: 357033.5468246158
-    k_psi_over_eq7: 0.8236067977499789
-    score: 1.311367400972274
+    k_psi_N_m_per_rad: 369682.9063507682
+    k_psi_over_eq7: 0.8527864045000421
+    score: 1.2776811190686264
     evaluations: 13
   d129f0d30c9ee4a4:
     name: env27
     vehicle: three_car
     k_psi_N_m_per_rad: 51167.73412307941
     k_psi_over_eq7: 0.11803398874989485
-    score: 11.21092253861769
+    score: 11.276872966212716
     evaluations: 13
   b1d94c9dcdb34972:
     name: env28
     vehicle: three_car
-    k_psi_N_m_per_rad: 431545.56646923005
-    k_psi_over_eq7: 0.9954915028125262
-    score: 11.732049035930014
+    k_psi_N_m_per_rad: 433499.99999999994
+    k_psi_over_eq7: 1.0
+    score: 11.788919165217612
     evaluations: 13
   0f896cddf220772d:
     name: env29
     vehicle: three_car
-    k_psi_N_m_per_rad: 303449.99999999994
-    k_psi_over_eq7: 0.7
-    score: 0.7150235528423983
+    k_psi_N_m_per_rad: 377500.64047384757
+    k_psi_over_eq7: 0.8708203932499369
+    score: 0.7030992940177878
     evaluations: 13
   83db38447dc2739e:
     name: env30
     vehicle: three_car
-    k_psi_N_m_per_rad: 921858.7674892121
-    k_psi_over_eq7: 2.1265484832507777
-    score: 5.042715983994028
+    k_psi_N_m_per_rad: 216749.99999999997
+    k_psi_over_eq7: 0.5
+    score: 1.9884499302572802
     evaluations: 13
   4926addb23419f90:
     name: env31
     vehicle: three_car
     k_psi_N_m_per_rad: 457129.4335307698
     k_psi_over_eq7: 1.0545084971874736
-    score: 2.00341997092447
+    score: 1.997464252668017
     evaluations: 13
   579484fdd21b8ebc:
     name: env32
     vehicle: three_car
     k_psi_N_m_per_rad: 0.0
     k_psi_over_eq7: 0.0
-    score: 9.084380482225425
+    score: 9.084502672344184
     evaluations: 13
   2abe5f8bf26c137d:
     name: env33
     vehicle: three_car
     k_psi_N_m_per_rad: 31623.39881538086
     k_psi_over_eq7: 0.0729490168751577
-    score: 3.1120292346549823
+    score: 3.1137434293209276
     evaluations: 13
   f5c9c50d68680c6b:
     name: env34
     vehicle: three_car
-    k_psi_N_m_per_rad: 259177.24165846675
-    k_psi_over_eq7: 0.5978713763747792
-    score: 1.1110967605951614
+    k_psi_N_m_per_rad: 1300499.9999999998
+    k_psi_over_eq7: 3.0
+    score: 1.1503860963497845
     evaluations: 13
   275570ca63fa7dbb:
     name: env35
     vehicle: three_car
-    k_psi_N_m_per_rad: 687845.6162553937
-    k_psi_over_eq7: 1.5867257583746108
-    score: 1.0064004703457026
+    k_psi_N_m_per_rad: 877166.2325107877
+    k_psi_over_eq7: 2.023451516749222
+    score: 1.0060420746239174
     evaluations: 13
   793edee8544b7008:
     name: env36
     vehicle: three_car
-    k_psi_N_m_per_rad: 0.0
-    k_psi_over_eq7: 0.0
-    score: 13.280476372828414
+    k_psi_N_m_per_rad: 133958.8670615397
+    k_psi_over_eq7: 0.30901699437494745
+    score: 13.271311071237127
     evaluations: 13
   f883dd2dd3f87560:
     name: env37
     vehicle: three_car
     k_psi_N_m_per_rad: 0.0
     k_psi_over_eq7: 0.0
-    score: 6.813014454338498
+    score: 6.816110783335962
     evaluations: 13
   1bec70b407a1ee33:
     name: env38
     vehicle: three_car
     k_psi_N_m_per_rad: 0.0
     k_psi_over_eq7: 0.0
-    score: 6.333788650587564
+    score: 7.606230337506983
     evaluations: 13
   c56ca4e2e638a421:
     name: env39
     vehicle: three_car
     k_psi_N_m_per_rad: 615531.5756169091
     k_psi_over_eq7: 1.4199113624380835
-    score: 0.6031558797616349
+    score: 0.6034082750175224
     evaluations: 13
   ab93f4a412d7a60c:
     name: env40
     vehicle: three_car
-    k_psi_N_m_per_rad: 516291.1329384602
-    k_psi_over_eq7: 1.1909830056250525
-    score: 5.507421409900781
+    k_psi_N_m_per_rad: 0.0
+    k_psi_over_eq7: 0.0
+    score: 7.328709443875915
     evaluations: 13
   c6d8e4417929f703:
     name: env41
     vehicle: three_car
-    k_psi_N_m_per_rad: 547914.5317538411
-    k_psi_over_eq7: 1.2639320225002102
-    score: 1.6894080817277313
+    k_psi_N_m_per_rad: 0.0
+    k_psi_over_eq7: 0.0
+    score: 13.748184568818738
     evaluations: 13
   1524fd4c167ed795:
     name: env42
     vehicle: three_car
-    k_psi_N_m_per_rad: 618626.601184619
-    k_psi_over_eq7: 1.4270509831248421
-    score: 2.988245855440047
+    k_psi_N_m_per_rad: 160180.34445537758
+    k_psi_over_eq7: 0.36950483150029434
+    score: 17.688221241272007
     evaluations: 13
   31bf380725333bf2:
     name: env43
     vehicle: three_car
-    k_psi_N_m_per_rad: 346800.0
-    k_psi_over_eq7: 0.8000000000000002
-    score: 0.625015645333421
+    k_psi_N_m_per_rad: 367267.09364923177
+    k_psi_over_eq7: 0.8472135954999581
+    score: 0.627940868634318
+    evaluations: 13
+  b55d2e8037e704cc:
+    name: paper_curve
+    vehicle: three_car
+    k_psi_N_m_per_rad: 415733.86706153967
+    k_psi_over_eq7: 0.9590169943749475
+    score: 0.8855184026449687
+    evaluations: 13
+  1d3724b99a6e4bc8:
+    name: paper_tangent
+    vehicle: three_car
+    k_psi_N_m_per_rad: 535835.4682461588
+    k_psi_over_eq7: 1.2360679774997898
+    score: 0.5149476677008467
+    evaluations: 13
+  88a5da7e9265eb95:
+    name: r1000_v60
+    vehicle: three_car
+    k_psi_N_m_per_rad: 535835.4682461588
+    k_psi_over_eq7: 1.2360679774997898
+    score: 2.6284533267153645
+    evaluations: 13
+  f79d55f07083a5c2:
+    name: r100_v30
+    vehicle: three_car
+    k_psi_N_m_per_rad: 405961.6994076904
+    k_psi_over_eq7: 0.9364745084375788
+    score: 1.2486292152577612
+    evaluations: 13
+  27ee29cf8120a3ba:
+    name: r150_v10
+    vehicle: three_car
+    k_psi_N_m_per_rad: 44272.758341533205
+    k_psi_over_eq7: 0.10212862362522078
+    score: 4.5134438371485635
+    evaluations: 13
+  bc4cf91c3da51138:
+    name: r250_v45
+    vehicle: three_car
+    k_psi_N_m_per_rad: 415733.86706153967
+    k_psi_over_eq7: 0.9590169943749475
+    score: 0.9630603891683218
+    evaluations: 13
+  def7f5434214b605:
+    name: r300_v35
+    vehicle: three_car
+    k_psi_N_m_per_rad: 216749.99999999997
+    k_psi_over_eq7: 0.5
+    score: 2.49419831934409
+    evaluations: 13
+  146688e473e27a96:
+    name: r400_v20
+    vehicle: three_car
+    k_psi_N_m_per_rad: 0.0
+    k_psi_over_eq7: 0.0
+    score: 4.431139604467822
+    evaluations: 13
+  918ec2447d73f861:
+    name: r500_v55
+    vehicle: three_car
+    k_psi_N_m_per_rad: 431545.56646923005
+    k_psi_over_eq7: 0.9954915028125262
+    score: 0.4375659405199799
+    evaluations: 13
+  21d2c059ccca2d3e:
+    name: r600_v70
+    vehicle: three_car
+    k_psi_N_m_per_rad: 247450.64047384763
+    k_psi_over_eq7: 0.5708203932499369
+    score: 1.6225307309965322
+    evaluations: 13
+  63bcbf6e8948d8f2:
+    name: s_curve
+    vehicle: three_car
+    k_psi_N_m_per_rad: 303449.99999999994
+    k_psi_over_eq7: 0.7
+    score: 2.6410194981554183
+    evaluations: 13
+  17db67c6dc8230f3:
+    name: tangent_v60_offset3
+    vehicle: three_car
+    k_psi_N_m_per_rad: 615531.5756169091
+    k_psi_over_eq7: 1.4199113624380835
+    score: 0.2289872849555725
     evaluations: 13

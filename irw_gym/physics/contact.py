@@ -46,7 +46,8 @@ its bridge's yaw and surge moved xi_x by about 0.02 m/s / V, across the whole li
 below about 20 km/h. The wheel then jumped from one saturated side to the other at every
 step, a period-2 limit cycle with mu N of longitudinal force on a wheel that rolls freely:
 on centred tangent track 1335 N of IRW wear number at 5 km/h, 845 N at 8 km/h, 456 N at
-15 km/h against 7 N at 40 km/h (now 22 N at 5 km/h, 6.7-6.9 N from 8 km/h up). With the secant, one step takes
+15 km/h against 7 N at 40 km/h (now 22 N at 5 km/h, 6.7-6.9 N from 8 km/h up; a time-step
+artefact: 848 / 428 / 6.8 N at 8 km/h and 0.5 / 0.25 / 0.125 ms before, docs/timestep_study.md). With the secant, one step takes
 xi_x to xi_n / (1 + dt c / m) of the same sign: monotone for any saturating law, whatever V
 (``tests/physics/test_simulator.py``: an IRW wheelset rolls freely at walking pace).
 Laterally the secant is no bound: F_y carries the spin term, so |F_y / xi_y| is unbounded
