@@ -40,15 +40,15 @@ c is the tangent coefficient -dF/dxi; longitudinally the larger of it and the se
 and the longitudinal creep enters three dampers: the rotor's spin, the carrier's
 longitudinal translation and its yaw (IRW carriers too: there the two wheels' opposed
 longitudinal forces yaw the light axle bridge). With the tangent and the spin damper alone
-(as up to 2026-12-21) a saturated contact was not damped: where the force is at mu N its
+(as up to 2026-12-20) a saturated contact was not damped: where the force is at mu N its
 slope is nearly zero, and one 0.5 ms step of an IRW wheel (mu N r / J ~ 190 rad/s^2) with
 its bridge's yaw and surge moved xi_x by about 0.02 m/s / V, across the whole linear range
 below about 20 km/h. The wheel then jumped from one saturated side to the other at every
 step, a period-2 limit cycle with mu N of longitudinal force on a wheel that rolls freely:
 on centred tangent track 1335 N of IRW wear number at 5 km/h, 845 N at 8 km/h, 456 N at
 15 km/h against 7 N at 40 km/h (now 22 N at 5 km/h, 6.7-6.9 N from 8 km/h up; a time-step
-artefact: 848 / 428 / 6.8 N at 8 km/h and 0.5 / 0.25 / 0.125 ms before, docs/timestep_study.md). With the secant, one step takes
-xi_x to xi_n / (1 + dt c / m) of the same sign: monotone for any saturating law, whatever V
+artefact: 848 / 428 / 6.8 N at 8 km/h and 0.5 / 0.25 / 0.125 ms before, docs/timestep_study.md).
+With the secant, one step takes xi_x to xi_n / (1 + dt c / m) of the same sign: monotone for any saturating law, whatever V
 (``tests/physics/test_simulator.py``: an IRW wheelset rolls freely at walking pace).
 Laterally the secant is no bound: F_y carries the spin term, so |F_y / xi_y| is unbounded
 near xi_y = 0 (5e7 N at a flange root), and that much damping on the carrier's lateral
@@ -91,7 +91,7 @@ WI_N = 4
 # unsprung mass [kg], nominal rolling radius r0 [m]
 WF_SIDE, WF_REF, WF_MEFF, WF_R0 = 0, 1, 4, 5
 WF_N = 6
-# wheelset int block: carrier body, lateral damper actuator, yaw damper actuator (-1 none), is_irw
+# wheelset int block: carrier body, lateral / yaw damper actuators, is_irw, longitudinal damper actuator
 SI_CARRIER, SI_LATACT, SI_YAWACT, SI_IRW, SI_LONACT = 0, 1, 2, 3, 4
 SI_N = 5
 # track rows (the track is packed as a (TR_N, n_samples) array); TR_COSH, TR_SINH, TR_COSC,
