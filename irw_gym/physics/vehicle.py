@@ -90,11 +90,11 @@ class WheelsetLayout:
     carrier: str  # the non-rotating body: IRW axle bridge or solid-wheelset axle box
     rotors: tuple[str, ...]  # IRW: (left, right) wheels; solid: (rotor,)
     creep_lat: str  # creep-damper actuators (irw_gym.physics.contact): lateral,
+    creep_lon: str  # longitudinal (the carrier's translation),
     creep_yaw: str  # yaw,
     creep_spin: tuple[str, ...]  # spin of each rotor
     x_nominal_m: float  # longitudinal position in the straight train, front wheelset at 0, negative behind
     static_wheel_load_N: float
-    creep_lon: str = ""  # creep-damper actuator: longitudinal (the carrier's translation)
 
 
 @dataclass(frozen=True)
@@ -336,8 +336,8 @@ def add_wheelset(spec: mujoco.MjSpec, p: VehicleParams, ws_name: str, carrier_na
     return carrier, (rotor.name,), sw.mass_kg
 
 
-def add_creep_dampers(spec: mujoco.MjSpec, ws_name: str, carrier_name: str, rotors,
-                      irw: bool) -> tuple[str, str, str, tuple[str, ...]]:
+def add_creep_dampers(spec: mujoco.MjSpec, ws_name: str, carrier_name: str,
+                      rotors) -> tuple[str, str, str, tuple[str, ...]]:
     """The numerical creep-damper actuators of one wheelset (see irw_gym.physics.contact).
 
     Returns their names: (lateral, longitudinal, yaw, spin of each rotor).
@@ -494,7 +494,7 @@ def add_bogie(spec: mujoco.MjSpec, p: VehicleParams, st: BogieStation, springs: 
         wheel_load = 0.5 * (frame_load / n_ws_in_frame + ws_mass * W)
         wheelsets.append(WheelsetLayout(
             name=ws_name, irw=irw, bogie=st.label, frame=frame.name, car=st.car, carrier=carrier.name,
-            rotors=tuple(rotors), creep_lat="", creep_yaw="", creep_spin=(), x_nominal_m=x_ws,
+            rotors=tuple(rotors), creep_lat="", creep_lon="", creep_yaw="", creep_spin=(), x_nominal_m=x_ws,
             static_wheel_load_N=wheel_load,
         ))
     return frame.name, wheelsets
@@ -504,7 +504,7 @@ def with_creep_dampers(spec: mujoco.MjSpec, wheelsets) -> list[WheelsetLayout]:
     """Add the creep dampers of every wheelset (after all other actuators) and record their names."""
     out = []
     for ws in wheelsets:
-        lat, lon, yaw, spin = add_creep_dampers(spec, ws.name, ws.carrier, ws.rotors, ws.irw)
+        lat, lon, yaw, spin = add_creep_dampers(spec, ws.name, ws.carrier, ws.rotors)
         out.append(replace(ws, creep_lat=lat, creep_lon=lon, creep_yaw=yaw, creep_spin=spin))
     return out
 
@@ -524,7 +524,7 @@ def build_wheelset(
     spec = new_spec(p, "irw_wheelset" if irw else "solid_wheelset")
     name = "ws"
     carrier, rotors, mass = add_wheelset(spec, p, name, f"{name}_carrier", 0.0, irw)
-    lat, lon, yaw, spin = add_creep_dampers(spec, name, carrier.name, rotors, irw)
+    lat, lon, yaw, spin = add_creep_dampers(spec, name, carrier.name, rotors)
     model = spec.compile()
     # Free wheelset: nothing holds the non-rotating carrier's pitch, so restrain it to the
     # world (rotation about y only; valid on tangent track, the validation case).
