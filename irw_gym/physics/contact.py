@@ -91,9 +91,9 @@ WI_N = 4
 # unsprung mass [kg], nominal rolling radius r0 [m]
 WF_SIDE, WF_REF, WF_MEFF, WF_R0 = 0, 1, 4, 5
 WF_N = 6
-# wheelset int block: carrier body, lateral / yaw damper actuators, is_irw, longitudinal damper actuator
-SI_CARRIER, SI_LATACT, SI_YAWACT, SI_IRW, SI_LONACT = 0, 1, 2, 3, 4
-SI_N = 5
+# wheelset int block: carrier body, lateral / yaw / longitudinal creep-damper actuators
+SI_CARRIER, SI_LATACT, SI_YAWACT, SI_LONACT = 0, 1, 2, 3
+SI_N = 4
 # track rows (the track is packed as a (TR_N, n_samples) array); TR_COSH, TR_SINH, TR_COSC,
 # TR_SINC: cos and sin of the grid headings and cant angles (track.grid_cos_sin), appended by
 # Simulator._pack_kernel; between grid points the kernel rotates them (track.rotate_cs)

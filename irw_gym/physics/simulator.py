@@ -292,7 +292,7 @@ class Simulator:
         self.wh_f = np.zeros((2 * nws, K.WF_N))
         for k, ws in enumerate(L.wheelsets):
             c = self._bid(ws.carrier)
-            self.ws_i[k] = [c, self._aid(ws.creep_lat), self._aid(ws.creep_yaw), int(ws.irw), self._aid(ws.creep_lon)]
+            self.ws_i[k] = [c, self._aid(ws.creep_lat), self._aid(ws.creep_yaw), self._aid(ws.creep_lon)]
             for j, side in enumerate((1.0, -1.0)):
                 w = 2 * k + j
                 r = j if ws.irw else 0  # IRW: one rotor per wheel; solid: one rotor for both
@@ -303,7 +303,7 @@ class Simulator:
                 self.wh_f[w, K.WF_R0] = r0
                 self.wh_f[w, K.WF_MEFF] = m_unsprung
         self.damper_actuators = np.array(sorted(
-            self._aid(a) for ws in L.wheelsets for a in (ws.creep_lat, ws.creep_lon, ws.creep_yaw, *ws.creep_spin) if a
+            self._aid(a) for ws in L.wheelsets for a in (ws.creep_lat, ws.creep_lon, ws.creep_yaw, *ws.creep_spin)
         ), dtype=np.int64)
         # couplings
         self.coupling_names = [c.name for c in L.couplings]
