@@ -5,7 +5,8 @@ On the curve scenarios of a suite (default: the envelope suite), the sensor-only
 controller (agents/feedback.py) holding each coupled pair's relative yaw at the radial one plus
 a constant offset delta x sign(curvature), for each delta of ``--offsets-mrad`` (0: ``feedback``
 itself), beside ``coupled_eq7`` and ``passive_best``. Printed: the total IRW wear of each
-delta, the sum over the scenarios of the best delta per scenario (chosen with hindsight, as
+delta and the curves it loses to eq. (7) by the benchmark's per-scenario rule
+(agents.evaluate.TARGET_RULES), the sum over the scenarios of the best delta per scenario (chosen with hindsight, as
 passive_best chooses its stiffness), and how that compares with eq. 7 and passive_best. If
 even the hindsight-best setpoint stays well above passive_best, the gain passive_best finds is
 not a differential setpoint that a controller would only have to identify online.
@@ -30,7 +31,7 @@ def _run(job):
         controller = what
     else:
         controller = FeedbackController(offset_rad=what * 1e-3, name=f"feedback_{what:+g}mrad")
-    return evaluate_one(scenario, controller, record=False)["totals"]["wear_number_total_N"]
+    return evaluate_one(scenario, controller, record=False)
 
 
 def main(argv=None) -> int:
@@ -55,21 +56,31 @@ def main(argv=None) -> int:
     jobs = [(s, w) for s in curves for w in what]
     print(f"{len(curves)} curve scenarios x {len(what)} controllers = {len(jobs)} runs on {args.workers} workers",
           flush=True)
-    out = np.full(len(jobs), np.nan)
+    results = [None] * len(jobs)
     with ProcessPoolExecutor(args.workers) as pool:
         futures = {pool.submit(_run, job): i for i, job in enumerate(jobs)}
         for n, f in enumerate(as_completed(futures), start=1):
-            out[futures[f]] = f.result()
+            results[futures[f]] = f.result()
             if n % max(1, len(jobs) // 20) == 0 or n == len(jobs):
                 print(f"  {n}/{len(jobs)} runs", flush=True)
-    wear = out.reshape(len(curves), len(what))
+    wear = np.array([r["totals"]["wear_number_total_N"] for r in results]).reshape(len(curves), len(what))
+    from agents.evaluate import target_losses
+
+    lost = target_losses(results)  # per controller and rule, the curves lost to eq. 7
     eq7, pb, fb = wear[:, 0], wear[:, 1], wear[:, 2:]
     total = eq7.sum()
     print(f"\ntotal IRW wear on the {len(curves)} curves [N] (x eq. 7):")
     print(f"  coupled_eq7   {total:9.0f} (1.000)")
-    print(f"  passive_best  {pb.sum():9.0f} ({pb.sum() / total:.3f})")
+    names = [results[i]["controller"] for i in range(len(what))]
+
+    def n_lost(name):
+        return len(set().union(*lost[name].values()))
+
+    print(f"  passive_best  {pb.sum():9.0f} ({pb.sum() / total:.3f}), curves lost by the benchmark's rule: "
+          f"{n_lost(names[1])}")
     for j, d in enumerate(offsets):
-        print(f"  feedback, setpoint radial {d:+.2f} mrad  {fb[:, j].sum():9.0f} ({fb[:, j].sum() / total:.3f})")
+        print(f"  feedback, setpoint radial {d:+.2f} mrad  {fb[:, j].sum():9.0f} ({fb[:, j].sum() / total:.3f}), "
+              f"curves lost: {n_lost(names[2 + j])} (wear {len(lost[names[2 + j]]['wear'])})")
     best = fb.min(axis=1)
     pick = [offsets[j] for j in fb.argmin(axis=1)]
     print(f"  best setpoint per scenario, with hindsight: {best.sum():9.0f} ({best.sum() / total:.3f})")
