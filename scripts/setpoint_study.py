@@ -6,8 +6,9 @@ controller (agents/feedback.py) holding each coupled pair's relative yaw at the 
 a constant offset delta x sign(curvature), for each delta of ``--offsets-mrad`` (0: ``feedback``
 itself), beside ``coupled_eq7`` and ``passive_best``. Printed: the total IRW wear of each
 delta and the curves it loses to eq. (7) by the benchmark's per-scenario rule
-(agents.evaluate.TARGET_RULES), the sum over the scenarios of the best delta per scenario (chosen with hindsight, as
-passive_best chooses its stiffness), and how that compares with eq. 7 and passive_best. If
+(agents.evaluate.TARGET_RULES), the sum over the scenarios of the best delta per scenario
+(chosen with hindsight, as passive_best chooses its stiffness), and how that compares with
+eq. 7 and passive_best. If
 even the hindsight-best setpoint stays well above passive_best, the gain passive_best finds is
 not a differential setpoint that a controller would only have to identify online.
 
