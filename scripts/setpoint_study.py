@@ -50,7 +50,7 @@ def main(argv=None) -> int:
         ap.error(f"--offsets-mrad: each offset must be in [-20, 20] mrad, got {args.offsets_mrad!r}")
     if not (1 <= args.workers <= 64):
         ap.error(f"--workers must be in [1, 64], got {args.workers}")
-    from agents.evaluate import load_suite
+    from agents.evaluate import load_suite, target_losses
 
     curves = [s for s in load_suite(args.suite)["scenarios"] if s.track != "tangent"]
     what = ["coupled_eq7", "passive_best", *offsets]
@@ -65,8 +65,6 @@ def main(argv=None) -> int:
             if n % max(1, len(jobs) // 20) == 0 or n == len(jobs):
                 print(f"  {n}/{len(jobs)} runs", flush=True)
     wear = np.array([r["totals"]["wear_number_total_N"] for r in results]).reshape(len(curves), len(what))
-    from agents.evaluate import target_losses
-
     lost = target_losses(results)  # per controller and rule, the curves lost to eq. 7
     eq7, pb, fb = wear[:, 0], wear[:, 1], wear[:, 2:]
     total = eq7.sum()
