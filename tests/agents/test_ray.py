@@ -67,7 +67,11 @@ def ray_cluster():
 
     token = f"{os.getpid()}-{time.time_ns()}"
     os.environ[MARK] = token
-    ray.init(num_cpus=2, object_store_memory=150 * 1024**2, include_dashboard=False, logging_level=logging.ERROR)
+    # log_to_driver off: Ray forwards its workers' log lines to this process's stderr whenever
+    # they arrive, i.e. also during a later test that asserts irw-sweep's stderr is one line.
+    # No test reads worker output through the driver (trials are checked by their files).
+    ray.init(num_cpus=2, object_store_memory=150 * 1024**2, include_dashboard=False, logging_level=logging.ERROR,
+             log_to_driver=False)
     try:
         yield ray.get_runtime_context().gcs_address
     finally:
