@@ -53,6 +53,11 @@ def final_score(run: Path) -> float:
     return float(lines[-1]["score_mean"])
 
 
+def seed_of(run: Path) -> str:
+    """The seed of a run folder named ``<mode>_s<seed>``."""
+    return run.name.rsplit("_s", 1)[1]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--log-folder", required=True, type=Path)
@@ -62,7 +67,7 @@ def main(argv=None) -> int:
     plan = []
     for mode in args.mode:
         runs = sorted((p for p in args.log_folder.glob(f"{mode}_s*") if re.fullmatch(rf"{mode}_s\d+", p.name)),
-                      key=lambda p: int(p.name.rsplit("_s", 1)[1]))
+                      key=lambda p: int(seed_of(p)))
         missing = [str(p) for p in runs if not (p / "model.zip").is_file() or not (p / "validation.jsonl").is_file()]
         if len(runs) < 3 or missing:
             print(f"ship_seeds: error: mode {mode}: need >= 3 finished runs {mode}_s<seed> with model.zip and "
@@ -72,7 +77,7 @@ def main(argv=None) -> int:
         ranked = sorted(runs, key=lambda p: scores[p])
         median = ranked[(len(ranked) - 1) // 2]
         plan.append((mode, runs, scores, median))
-    targets = [PRETRAINED / "seeds" / f"learned_{m}_s{p.name.rsplit('_s', 1)[1]}.zip" for m, rs, _, _ in plan for p in rs]
+    targets = [PRETRAINED / "seeds" / f"learned_{m}_s{seed_of(p)}.zip" for m, rs, _, _ in plan for p in rs]
     targets += [PRETRAINED / f"learned_{m}.zip" for m, *_ in plan]
     if not args.force and any(t.exists() for t in targets):
         print(f"ship_seeds: error: {[str(t.relative_to(ROOT)) for t in targets if t.exists()]} exist; pass --force "
@@ -80,7 +85,7 @@ def main(argv=None) -> int:
         return 2
     for mode, runs, scores, median in plan:
         for p in runs:
-            name = f"learned_{mode}_s{p.name.rsplit('_s', 1)[1]}"
+            name = f"learned_{mode}_s{seed_of(p)}"
             (PRETRAINED / "seeds" / name).mkdir(parents=True, exist_ok=True)
             scrub_zip(p / "model.zip", PRETRAINED / "seeds" / f"{name}.zip")
             (PRETRAINED / "seeds" / name / "command.txt").write_text(portable_command((p / "command.txt").read_text()))
