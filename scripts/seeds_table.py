@@ -11,6 +11,10 @@ derailments), then mean +- sd (sample sd, ddof 1) over the seeds::
     irw-eval --suite envelope --controllers coupled_eq7,passive_best,$(ls agents/pretrained/seeds/*.zip | paste -sd,) \
              --workers 2 --no-plots --json results/seeds.json
     python scripts/seeds_table.py results/seeds.json
+
+Several JSON files of one suite are read as one (e.g. an experiment's seeds beside the main
+job's reference rows); a controller that ran a scenario in two of them, or a scenario whose
+fields differ between them, is an error.
 """
 from __future__ import annotations
 
@@ -44,12 +48,31 @@ def per_controller(results):
     return {c: totals(c) for c in by}
 
 
+def merged_results(paths) -> list[dict]:
+    """The results of several irw-eval JSON files of one suite, checked to be one suite's."""
+    results, seen, fields = [], set(), {}
+    for path in paths:
+        for r in json.loads(open(path).read())["results"]:
+            key = (r["controller"], r["scenario"])
+            if key in seen:
+                raise ValueError(f"{path}: {r['controller']} on {r['scenario']} is in an earlier file too")
+            if fields.setdefault(r["scenario"], r.get("scenario_fields")) != r.get("scenario_fields"):
+                raise ValueError(f"{path}: scenario {r['scenario']} differs from the earlier file's")
+            seen.add(key)
+            results.append(r)
+    return results
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("json", help="irw-eval --json output")
+    ap.add_argument("json", nargs="+", help="irw-eval results JSON (several: of one suite, read as one)")
     args = ap.parse_args(argv)
-    doc = json.loads(open(args.json).read())
-    tot = per_controller(doc["results"])
+    try:
+        results = merged_results(args.json)
+    except ValueError as exc:
+        print(f"seeds_table: {exc}", file=sys.stderr)
+        return 2
+    tot = per_controller(results)
     if "coupled_eq7" not in tot:
         print("seeds_table: the results need coupled_eq7 (the reference)", file=sys.stderr)
         return 2

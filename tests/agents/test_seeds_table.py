@@ -29,6 +29,26 @@ def test_mean_and_sd_over_seeds(tmp_path, capsys):
     assert "| 0.7 ± 1.2 |" in row
 
 
+def test_several_files_read_as_one_and_not_two_suites(tmp_path, capsys):
+    ref = [_r("coupled_eq7", "a", 100.0), _r("coupled_eq7", "b", 300.0)]
+    seeds = [_r(f"learned_x_s{k}", n, w) for k in range(2) for n, w in (("a", 100.0 + k), ("b", 300.0))]
+    one, a, b = tmp_path / "one.json", tmp_path / "a.json", tmp_path / "b.json"
+    one.write_text(json.dumps({"results": ref + seeds}))
+    a.write_text(json.dumps({"results": ref}))
+    b.write_text(json.dumps({"results": seeds}))
+    table = load_script("seeds_table")
+    assert table.main([str(one)]) == 0
+    whole = capsys.readouterr().out
+    assert table.main([str(a), str(b)]) == 0
+    assert capsys.readouterr().out == whole
+    assert table.main([str(a), str(one)]) == 2  # coupled_eq7 on a twice
+    assert "coupled_eq7 on a is in an earlier file" in capsys.readouterr().err
+    other = _r("learned_x_s2", "a", 50.0, track="tangent")  # another suite's "a"
+    b.write_text(json.dumps({"results": [other]}))
+    assert table.main([str(a), str(b)]) == 2
+    assert "scenario a differs" in capsys.readouterr().err
+
+
 def test_needs_the_reference(tmp_path, capsys):
     f = tmp_path / "r.json"
     f.write_text(json.dumps({"results": [_r("learned_x_s0", "a", 1.0)]}))
