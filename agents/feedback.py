@@ -29,9 +29,9 @@ The law, per coupled pair i (torque mode, over the eq.-(7) spring of the nominal
   (soft at cant excess) with :math:`w_i = \mathrm{clip}((f - 0.5)/0.5, 0, 1)`, and
   ``flange_gate_m`` applies that schedule only while a wheelset of the pair runs at its inner
   flange. Neither is the default: on 22 curves drawn from the training envelope
-  (docs/control.md) the schedule raised the total wear to 1.041 x eq. 7 and lost to eq. 7 by
-  more than 5 % + 20 N on 8 of them, the gated one gave 0.975 x with 4 such losses, the PI
-  alone 0.987 x with none. When to soften is left to the learned residuals.
+  (docs/control.md) the schedule raised the total wear to 1.053 x eq. 7 and lost to eq. 7 by
+  more than 5 % + 20 N on 8 of them, the gated one gave 0.981 x with 4 such losses, the PI
+  alone 0.988 x with none. When to soften is left to the learned residuals.
 
 * ``lock`` (:class:`FlangeLock`, default none) takes a pair out of the PI while both of its
   wheelsets run at one flange. With ``factor=1`` the pair is left to the eq.-(7) spring alone

@@ -1,27 +1,30 @@
 # PPO, torque mode, a SETPOINT residual over the sensor-only `feedback` controller: an
-# experiment (docs/control.md section 6), not the shipped policies' config. The policy's action
+# experiment (docs/control.md section 11), not the shipped policies' config. The policy's action
 # moves the PI's setpoint, radial + 0.02 rad x action x sign(curvature) per coupled pair
 # (residual_setpoint_rad), instead of being added to the PI's action, which the PI's integral
 # cancels within about 0.2 s; the policy decides every 25 env steps (0.5 s, residual_hold_steps),
 # wide exploration (log_std_init 0: a standard deviation of 20 mrad), on curves only and only
 # while a wheelset of the pair runs near its flange (residual_flange_ramp_m: the gate ramps in
-# from 3.5 to 5 mm of measured lateral displacement), priced as the shipped residuals
-# (residual_penalty 0.05 per env step). The envelope and its plant deviations as in
-# ppo_torque_envelope.yaml.
+# from 4.5 to 5.5 mm of measured lateral displacement, beyond tread running; the first pilot's
+# 3.5-5 mm opened on tread-running curves), priced as the shipped residuals (residual_penalty
+# 0.05 per env step). The envelope and its plant deviations as in ppo_torque_envelope.yaml.
+# Three seeds of this file (40 192 decisions = 1.0 M env steps each, about 50 min with three
+# running at once on 2 cores) are docs/control.md section 11's "three seeds".
 default:
   algo: ppo
   policy: MlpPolicy
   n_envs: 8
-  total_timesteps: 16000   # decisions (SB3 counts the wrapper's steps): 403 200 env steps
+  total_timesteps: 40000   # decisions (SB3 counts the wrapper's steps): 1 000 000 env steps
   seed: 0
   checkpoint_freq: 0
   validation:
-    every_steps: 4000      # decisions
+    every_steps: 8000      # decisions
     scenarios: 6
   torch_threads: 1
+  num_threads: 1          # the vector env in the training thread: three seeds run side by side
   residual_base: feedback
   residual_curves_only: true
-  residual_flange_ramp_m: [0.0035, 0.005]
+  residual_flange_ramp_m: [0.0045, 0.0055]
   residual_penalty: 0.05
   residual_hold_steps: 25
   residual_setpoint_rad: 0.02
