@@ -52,7 +52,13 @@ def merged_results(paths) -> list[dict]:
     """The results of several irw-eval JSON files of one suite, checked to be one suite's."""
     results, seen, fields = [], set(), {}
     for path in paths:
-        for r in json.loads(open(path).read())["results"]:
+        try:
+            doc = json.loads(open(path).read())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise ValueError(f"{path}: not readable as an irw-eval results JSON ({exc})") from None
+        if not isinstance(doc, dict) or not isinstance(doc.get("results"), list):
+            raise ValueError(f"{path}: no 'results' list (an irw-eval results.json)")
+        for r in doc["results"]:
             key = (r["controller"], r["scenario"])
             if key in seen:
                 raise ValueError(f"{path}: {r['controller']} on {r['scenario']} is in an earlier file too")

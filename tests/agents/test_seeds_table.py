@@ -47,6 +47,11 @@ def test_several_files_read_as_one_and_not_two_suites(tmp_path, capsys):
     b.write_text(json.dumps({"results": [other]}))
     assert table.main([str(a), str(b)]) == 2
     assert "scenario a differs" in capsys.readouterr().err
+    assert table.main([str(a), str(tmp_path / "none.json")]) == 2
+    assert "none.json: not readable" in capsys.readouterr().err
+    b.write_text(json.dumps({"rows": []}))
+    assert table.main([str(b)]) == 2
+    assert "no 'results' list" in capsys.readouterr().err
 
 
 def test_needs_the_reference(tmp_path, capsys):
