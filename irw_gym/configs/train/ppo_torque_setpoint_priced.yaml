@@ -4,6 +4,8 @@
 # docs/control.md section 11, whether a policy that pays more for acting acts only where a
 # held setpoint clearly pays (the setpoint seeds held large setpoints on tread-running curves
 # whose irregularity opened the flange gate). Everything else as ppo_torque_setpoint.yaml.
+# Section 11's three seeds of this file were stopped with Ctrl-C after 24 480 of these 40 000
+# decisions (the model is saved on an interrupt), for time.
 default:
   algo: ppo
   policy: MlpPolicy
