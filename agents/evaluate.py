@@ -703,6 +703,11 @@ def target_losses(results: list[dict], reference: str = "coupled_eq7") -> dict[s
     return out
 
 
+def lost_scenarios(losses: Mapping[str, list[str]]) -> list[str]:
+    """The scenarios (sorted) that break any rule, from one controller's entry of :func:`target_losses`."""
+    return sorted(set().union(*losses.values()))
+
+
 def target_table(results: list[dict], controllers: list[str], reference: str = "coupled_eq7") -> str:
     """Markdown: per controller, the count of scenarios breaking each rule of :data:`TARGET_RULES`."""
     losses = target_losses(results, reference)
@@ -711,7 +716,7 @@ def target_table(results: list[dict], controllers: list[str], reference: str = "
         if c not in losses:
             continue
         lc = losses[c]
-        anyl = sorted(set().union(*lc.values()))
+        anyl = lost_scenarios(lc)
         rows.append([c] + [str(len(lc[k])) for k in TARGET_RULES] + [str(len(anyl)), ", ".join(anyl[:6])
                                                                        + (" ..." if len(anyl) > 6 else "")])
     heads = ["controller"] + [f"{k} losses" for k in TARGET_RULES] + ["scenarios with a loss", "first of them"]

@@ -68,7 +68,7 @@ def main(argv=None) -> int:
         ap.error(f"--draws must be in [1, 10000], got {args.draws}")
     if not (1 <= args.workers <= 64):
         ap.error(f"--workers must be in [1, 64], got {args.workers}")
-    from agents.evaluate import TARGET_RULES, target_losses
+    from agents.evaluate import TARGET_RULES, lost_scenarios, target_losses
     from irw_gym.cli.outputs import OutputError, atomic_path, check_output_file
     from irw_gym.envs.envelope import default_envelope
 
@@ -111,7 +111,7 @@ def main(argv=None) -> int:
             print(f"| {c} | {w:.0f} | 1.000 | - | - |")
             continue
         lc = losses.get(c, {})
-        anyl = sorted(set().union(*lc.values())) if lc else []
+        anyl = lost_scenarios(lc)
         per = " / ".join(str(len(lc.get(k, []))) for k in ("wear", "flange", "Y/Q", "derailment"))
         step = np.array([r["totals"]["actuator_rms_step_change_Nm"] for r in rs])
         print(f"| {c} | {w:.0f} | {w / eq7:.3f} | {len(anyl)} ({per}) | {np.median(step):.0f} / {step.max():.0f} |")

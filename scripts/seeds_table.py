@@ -27,7 +27,7 @@ import numpy as np
 
 
 def per_controller(results):
-    from agents.evaluate import _is_tangent, target_losses
+    from agents.evaluate import _is_tangent, lost_scenarios, target_losses
 
     by = {}
     for r in results:
@@ -43,7 +43,7 @@ def per_controller(results):
         rest = [rs[n]["totals"]["restoring_distance_m"] for n in tans if rs[n]["totals"]["restoring_distance_m"]]
         return {"wear": wear, "restoring": float(np.mean(rest)) if rest else float("nan"),
                 "derailed": sum(bool(r["totals"]["derailed"]) for r in rs.values()),
-                "lost": len(set().union(*losses[c].values())) if c in losses else 0, "n": len(rs)}
+                "lost": len(lost_scenarios(losses.get(c, {}))), "n": len(rs)}
 
     return {c: totals(c) for c in by}
 

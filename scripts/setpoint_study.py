@@ -50,7 +50,7 @@ def main(argv=None) -> int:
         ap.error(f"--offsets-mrad: each offset must be in [-20, 20] mrad, got {args.offsets_mrad!r}")
     if not (1 <= args.workers <= 64):
         ap.error(f"--workers must be in [1, 64], got {args.workers}")
-    from agents.evaluate import load_suite, target_losses
+    from agents.evaluate import load_suite, lost_scenarios, target_losses
 
     curves = [s for s in load_suite(args.suite)["scenarios"] if s.track != "tangent"]
     what = ["coupled_eq7", "passive_best", *offsets]
@@ -73,7 +73,7 @@ def main(argv=None) -> int:
     names = [results[i]["controller"] for i in range(len(what))]
 
     def n_lost(name):
-        return len(set().union(*lost[name].values()))
+        return len(lost_scenarios(lost[name]))
 
     print(f"  passive_best  {pb.sum():9.0f} ({pb.sum() / total:.3f}), curves lost by the benchmark's rule: "
           f"{n_lost(names[1])}")
