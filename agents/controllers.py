@@ -81,14 +81,19 @@ class ActionOffsetWrapper(gym.ActionWrapper):
         return residual_action(action, None, self.offset, self.scale)
 
 
+def observed(env, observation, block: str) -> np.ndarray:
+    """The observation's block ``block`` in physical units (unscaled with the env's observation
+    table), ``observation`` of shape (obs_dim,) or (..., obs_dim). ``env``: the unwrapped env."""
+    sl = env.observation_structure[block]
+    return np.asarray(observation, dtype=np.float64)[..., sl] * env.obs_table.scale[sl]
+
+
 def curve_gate(env, observation) -> np.ndarray:
     """1.0 per coupling whose track-database curvature (the observation's ``curvature`` block,
     unscaled with the env's observation table) is at least :data:`TANGENT_CURVATURE` (the
     tangent test of the classical schedule and of the feedback PI), else 0.0; shape
     ``observation.shape[:-1] + (n_couplings,)``. ``env``: the unwrapped env."""
-    sl = env.observation_structure["curvature"]
-    kappa = np.asarray(observation, dtype=np.float64)[..., sl] * env.obs_table.scale[sl]
-    return (np.abs(kappa) >= TANGENT_CURVATURE).astype(np.float64)
+    return (np.abs(observed(env, observation, "curvature")) >= TANGENT_CURVATURE).astype(np.float64)
 
 
 def flange_fade(env, observation, y0_m: float, y1_m: float) -> np.ndarray:
@@ -96,8 +101,7 @@ def flange_fade(env, observation, y0_m: float, y1_m: float) -> np.ndarray:
     sensor| of the coupling's two wheelsets (the observation's ``lateral_displacement_sensor``
     block, unscaled): 1 while both run on the tread, 0 from y1 on (flange contact begins at
     about 5-6.5 mm, the env's reward docs). ``env``: the unwrapped env."""
-    sl = env.observation_structure["lateral_displacement_sensor"]
-    y = np.abs(np.asarray(observation, dtype=np.float64)[..., sl] * env.obs_table.scale[sl])
+    y = np.abs(observed(env, observation, "lateral_displacement_sensor"))
     y_pair = np.max(y[..., np.asarray(env.layout.coupling_irw_pairs, dtype=np.int64)], axis=-1)
     return np.clip((y1_m - y_pair) / (y1_m - y0_m), 0.0, 1.0)
 
@@ -116,21 +120,35 @@ class ResidualGate:
     * ``flange_ramp_m = (y0, y1)`` [m]: times 1 - :func:`flange_fade`, the other way round: the
       residual ramps in as a wheelset of the pair nears its flange and the base acts alone while
       both run on the tread (for a setpoint residual, whose gain is a pair held at a flange,
-      docs/control.md section 6).
+      docs/control.md section 6);
+    * ``flange_lock``: 1 for a pair from the moment both of its wheelsets have run at the same
+      flange for a second (agents.feedback.GATE_LOCK, the state machine of agents.feedback.FlangeLock:
+      beyond 4.5 mm on one side for 1 s, latched until both are back within 3 mm for 1 s, shut
+      for the rest of the curve if a wheelset moves 1.5 mm further out than at the lock, reset
+      on tangent track), else 0. Unlike the ramp it has a state: the residual's action, which
+      takes one wheelset of the pair off the flange, cannot shut it, nor can a wheelset thrown
+      to its flange for a moment by an irregularity open it. The state is per episode
+      (:meth:`reset` after every env reset; the gate is then called once per env step, on one
+      observation).
 
     The training-config keys ``residual_curves_only`` / ``residual_flange_fade_m`` /
-    ``residual_flange_ramp_m`` (:meth:`from_config`); used by :class:`ResidualWrapper` in
-    training and by :class:`LearnedPolicy` at evaluation.
+    ``residual_flange_ramp_m`` / ``residual_flange_lock`` (:meth:`from_config`); used by
+    :class:`ResidualWrapper` in training and by :class:`LearnedPolicy` at evaluation.
     """
 
-    def __init__(self, curves_only: bool = False, flange_fade_m=None, flange_ramp_m=None):
-        if not isinstance(curves_only, bool):
-            raise ValueError(f"residual_curves_only must be true or false, got {curves_only!r}")
+    def __init__(self, curves_only: bool = False, flange_fade_m=None, flange_ramp_m=None, flange_lock: bool = False):
+        for key, v in (("residual_curves_only", curves_only), ("residual_flange_lock", flange_lock)):
+            if not isinstance(v, bool):
+                raise ValueError(f"{key} must be true or false, got {v!r}")
         self.curves_only = curves_only
         self.flange_fade_m = self._bounds("residual_flange_fade_m", flange_fade_m)
         self.flange_ramp_m = self._bounds("residual_flange_ramp_m", flange_ramp_m)
-        if self.flange_fade_m is not None and self.flange_ramp_m is not None:
-            raise ValueError("residual_flange_fade_m and residual_flange_ramp_m exclude each other: give one")
+        self.flange_lock = flange_lock
+        given = [k for k, v in (("residual_flange_fade_m", self.flange_fade_m), ("residual_flange_ramp_m",
+                                self.flange_ramp_m), ("residual_flange_lock", flange_lock or None)) if v is not None]
+        if len(given) > 1:
+            raise ValueError(f"{' and '.join(given)} exclude each other: give one")
+        self._lock = None  # the flange lock's state of the episode (reset)
 
     @staticmethod
     def _bounds(key: str, value):
@@ -148,15 +166,23 @@ class ResidualGate:
         """The gate of a training config (ValueError naming the key for a bad value, or for a
         gate without ``residual_base``)."""
         gate = cls(config.get("residual_curves_only", False), config.get("residual_flange_fade_m"),
-                   config.get("residual_flange_ramp_m"))
+                   config.get("residual_flange_ramp_m"), config.get("residual_flange_lock", False))
         if gate.active and not config.get("residual_base"):
-            raise ValueError("residual_curves_only / residual_flange_fade_m / residual_flange_ramp_m need a "
-                             "residual_base")
+            raise ValueError("residual_curves_only / residual_flange_fade_m / residual_flange_ramp_m / "
+                             "residual_flange_lock need a residual_base")
         return gate
 
     @property
     def active(self) -> bool:
-        return self.curves_only or self.flange_fade_m is not None or self.flange_ramp_m is not None
+        return (self.curves_only or self.flange_fade_m is not None or self.flange_ramp_m is not None
+                or self.flange_lock)
+
+    def reset(self, env) -> None:
+        """A new episode on ``env`` (the unwrapped env): the flange lock starts RADIAL."""
+        if self.flange_lock:
+            from agents.feedback import GATE_LOCK, FlangeLockState  # agents.feedback imports this module
+
+            self._lock = FlangeLockState(GATE_LOCK, env.layout.n_couplings, env.dt)
 
     def __call__(self, env, observation):
         """The gate per coupling (1.0 when inactive). ``env``: the unwrapped env."""
@@ -167,12 +193,24 @@ class ResidualGate:
             g = g * flange_fade(env, observation, *self.flange_fade_m)
         if self.flange_ramp_m is not None:
             g = g * (1.0 - flange_fade(env, observation, *self.flange_ramp_m))
+        if self.flange_lock:
+            if self._lock is None:
+                raise RuntimeError("residual_flange_lock: the gate has a state per episode; call reset(env) after "
+                                   "every env reset")
+            obs = np.asarray(observation, dtype=np.float64)
+            if obs.ndim != 1:
+                raise ValueError(f"residual_flange_lock: the gate takes one observation per env step, got shape "
+                                 f"{obs.shape}")
+            y = observed(env, obs, "lateral_displacement_sensor")[np.asarray(env.layout.coupling_irw_pairs)]
+            curve = curve_gate(env, obs) > 0.0
+            g = g * self._lock.update(y, curve, float(observed(env, obs, "speed")[0])).astype(np.float64)
         return g
 
     def describe(self) -> dict[str, Any]:
         return {"residual_curves_only": self.curves_only,
                 "residual_flange_fade_m": None if self.flange_fade_m is None else list(self.flange_fade_m),
-                "residual_flange_ramp_m": None if self.flange_ramp_m is None else list(self.flange_ramp_m)}
+                "residual_flange_ramp_m": None if self.flange_ramp_m is None else list(self.flange_ramp_m),
+                "residual_flange_lock": self.flange_lock}
 
 
 #: the allowed range [rad] of ``residual_setpoint_rad`` (the setpoint residual's authority)
@@ -272,6 +310,7 @@ class ResidualWrapper(gym.Wrapper):
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
         self.base.bind(self.env)
+        self.gate.reset(self.env.unwrapped)
         self._obs = obs
         return obs, info
 
@@ -705,6 +744,7 @@ class LearnedPolicy(Controller):
         self.check_vehicle(u.vehicle)
         if self.base is not None:
             self.base.bind(env)
+        self.gate.reset(u)
         _check_env(self, u, self.env_kwargs)
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:

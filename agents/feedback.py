@@ -119,6 +119,55 @@ class FlangeLock:
 
 RADIAL, LOCKED, BLOCKED = 0, 1, 2  # FlangeLock states per pair
 
+#: The lock of the setpoint residual's gate ``residual_flange_lock`` (agents.controllers.ResidualGate):
+#: FlangeLock's thresholds at every speed of the envelope (5-70 km/h; 20 m/s = 72 km/h); its
+#: factor is not used (the gate only reads the state).
+GATE_LOCK = FlangeLock(factor=1.0, max_speed_m_s=20.0)
+
+
+class FlangeLockState:
+    """A :class:`FlangeLock`'s state machine over one episode, per coupled pair: RADIAL, LOCKED
+    or BLOCKED (the hard-stop test failed: radial for the rest of the curve). Used by
+    :class:`FeedbackLaw` (the lock's spring) and by the setpoint residual's gate
+    ``residual_flange_lock`` (agents.controllers.ResidualGate: the residual acts only on a
+    locked pair)."""
+
+    def __init__(self, lock: FlangeLock, n_pairs: int, dt_s: float):
+        self.lock, self.dt, n = lock, float(dt_s), int(n_pairs)
+        self.state = np.full(n, RADIAL)
+        self.timer = np.zeros(n)  # how long both wheelsets have been beyond on_m on one side (RADIAL) [s]
+        self.free_timer = np.zeros(n)  # how long both have been within off_m (LOCKED) [s]
+        self.side = np.zeros(n)  # +1 / -1: the side of the lock (+ left)
+        self.at_lock = np.zeros((n, 2))  # both wheelsets' displacements toward that side at the lock [m]
+
+    def update(self, y_pair: np.ndarray, curve: np.ndarray, speed: float) -> np.ndarray:
+        """Advance every pair by one step of dt; True where a pair is locked. ``y_pair``: the
+        lateral displacement sensors of each pair's two wheelsets (pairs, 2) [m], + left;
+        ``curve``: True per pair on a curve (tangent track resets the pair); ``speed`` [m/s]."""
+        L, dt = self.lock, self.dt
+        y = np.asarray(y_pair, dtype=float)  # (pairs, 2) [m], + left
+        side_now = np.sign(y[:, 0])
+        same = np.all(np.abs(y) > L.on_m, axis=1) & (side_now == np.sign(y[:, 1])) & (speed <= L.max_speed_m_s)
+        radial = self.state == RADIAL
+        self.timer = np.where(radial & same, self.timer + dt, 0.0)  # the hold
+        lock_now = radial & (self.timer >= L.hold_s)
+        self.side = np.where(lock_now, side_now, self.side)
+        self.at_lock = np.where(lock_now[:, None], side_now[:, None] * y, self.at_lock)
+        self.state = np.where(lock_now, LOCKED, self.state)
+        # the locked pairs (from the step after the lock on)
+        s = self.side[:, None] * y
+        locked = (self.state == LOCKED) & ~lock_now
+        not_a_stop = np.any(s > self.at_lock + L.out_m, axis=1)
+        self.state = np.where(locked & not_a_stop, BLOCKED, self.state)
+        free = np.all(s < L.off_m, axis=1)
+        self.free_timer = np.where(locked & free, self.free_timer + dt, 0.0)
+        left = (self.state == LOCKED) & (self.free_timer >= L.off_s)
+        self.state = np.where(left, RADIAL, self.state)
+        # tangent track resets every pair
+        self.state = np.where(curve, self.state, RADIAL)
+        self.timer = np.where(curve, self.timer, 0.0)
+        return self.state == LOCKED
+
 
 class FeedbackLaw:
     """The control law on physical quantities (one instance per episode: it holds the integral)."""
@@ -148,38 +197,12 @@ class FeedbackLaw:
         # ``residual_setpoint_rad`` (FeedbackController.set_setpoint); held like the offset
         self.setpoint = np.zeros_like(self.b)
         self.lock = lock
-        n = len(self.b)
-        self.state = np.full(n, RADIAL)
-        self.timer = np.zeros(n)  # how long both wheelsets have been beyond on_m on one side (RADIAL) [s]
-        self.free_timer = np.zeros(n)  # how long both have been within off_m (LOCKED) [s]
-        self.side = np.zeros(n)  # +1 / -1: the side of the lock (+ left)
-        self.at_lock = np.zeros((n, 2))  # both wheelsets' displacements toward that side at the lock [m]
+        self.lock_state = None if lock is None else FlangeLockState(lock, len(self.b), self.dt)
 
-    def _update_lock(self, y_pair: np.ndarray, curve: np.ndarray, speed: float) -> np.ndarray:
-        """Advance the FlangeLock state of every pair by one step; True where a pair is locked."""
-        L, dt = self.lock, self.dt
-        y = np.asarray(y_pair, dtype=float)  # (pairs, 2) [m], + left
-        side_now = np.sign(y[:, 0])
-        same = np.all(np.abs(y) > L.on_m, axis=1) & (side_now == np.sign(y[:, 1])) & (speed <= L.max_speed_m_s)
-        radial = self.state == RADIAL
-        self.timer = np.where(radial & same, self.timer + dt, 0.0)  # the hold
-        lock_now = radial & (self.timer >= L.hold_s)
-        self.side = np.where(lock_now, side_now, self.side)
-        self.at_lock = np.where(lock_now[:, None], side_now[:, None] * y, self.at_lock)
-        self.state = np.where(lock_now, LOCKED, self.state)
-        # the locked pairs (from the step after the lock on)
-        s = self.side[:, None] * y
-        locked = (self.state == LOCKED) & ~lock_now
-        not_a_stop = np.any(s > self.at_lock + L.out_m, axis=1)
-        self.state = np.where(locked & not_a_stop, BLOCKED, self.state)
-        free = np.all(s < L.off_m, axis=1)
-        self.free_timer = np.where(locked & free, self.free_timer + dt, 0.0)
-        left = (self.state == LOCKED) & (self.free_timer >= L.off_s)
-        self.state = np.where(left, RADIAL, self.state)
-        # tangent track resets every pair
-        self.state = np.where(curve, self.state, RADIAL)
-        self.timer = np.where(curve, self.timer, 0.0)
-        return self.state == LOCKED
+    @property
+    def state(self) -> np.ndarray:
+        """The FlangeLock state per pair (RADIAL everywhere without a lock)."""
+        return np.full(len(self.b), RADIAL) if self.lock_state is None else self.lock_state.state
 
     def factor(self, kappa: np.ndarray, cant: np.ndarray, speed: float) -> np.ndarray:
         """Scheduled k_psi / k_psi(eq. 7) per pair (1 on tangent track)."""
@@ -207,7 +230,7 @@ class FeedbackLaw:
         if self.lock is not None:
             if y_pair is None:
                 raise ValueError("a FeedbackLaw with a FlangeLock needs y_pair, the lateral displacements (pairs, 2) [m]")
-            locked = self._update_lock(y_pair, curve, speed)
+            locked = self.lock_state.update(y_pair, curve, speed)
             f = np.where(locked, self.lock.factor, f)
             w = np.where(locked, 0.0, w)  # locked: the factor's spring alone, the PI off (and reset)
         self.integral = np.where(w > 0.0, self.integral + e * self.dt, 0.0)

@@ -49,6 +49,11 @@ residual_flange_fade_m  ``[y0, y1]`` [m]: the residual fades out linearly as the
 residual_flange_ramp_m  ``[y0, y1]`` [m]: the other way round, the residual ramps in from 0 at y0 to 1
                     at y1 (the base alone while both wheelsets of the pair run on the tread);
                     excludes residual_flange_fade_m (default null)
+residual_flange_lock  true: the residual acts on a pair only from the moment both of its wheelsets
+                    have run at the same flange for 1 s, latched until both are back within 3 mm
+                    for 1 s (agents.feedback.GATE_LOCK); the policy's own action, which takes one
+                    wheelset off the flange, does not shut it. Excludes the fade and the ramp
+                    (default false)
 residual_setpoint_rad  a number in (0, 0.05] [rad]: the policy's action moves the setpoint of the
                     base's PI instead of being added to its action (the base: a feedback controller):
                     each coupled pair is held at radial + residual_setpoint_rad x gate x action x
@@ -111,8 +116,8 @@ DEFAULT_ENV_ID = "irw_gym/CoupledBogie-v0"
 ALLOWED_KEYS = (
     "algo", "policy", "policy_kwargs", "hyperparams", "env_kwargs", "normalize", "n_envs", "vec_env", "num_threads",
     "total_timesteps", "seed", "checkpoint_freq", "torch_threads", "action_offset", "action_scale", "residual_base",
-    "residual_curves_only", "residual_flange_fade_m", "residual_flange_ramp_m", "residual_penalty",
-    "residual_setpoint_rad", "residual_hold_steps", "max_wall_time_s", "validation",
+    "residual_curves_only", "residual_flange_fade_m", "residual_flange_ramp_m", "residual_flange_lock",
+    "residual_penalty", "residual_setpoint_rad", "residual_hold_steps", "max_wall_time_s", "validation",
 )
 VALIDATION_KEYS = ("every_steps", "scenarios")
 NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon")

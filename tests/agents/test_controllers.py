@@ -391,6 +391,67 @@ def test_the_flange_fade_hands_a_pair_near_its_flange_to_the_base():
             C.ResidualGate(flange_ramp_m=bad)
 
 
+def test_the_flange_lock_gate_opens_on_a_pair_at_one_flange_and_its_own_action_cannot_shut_it():
+    """residual_flange_lock: a pair's gate opens once both of its wheelsets have run beyond 4.5 mm
+    on one side for 1 s (50 steps) and stays open while one of them leaves the flange (what the
+    setpoint is for); one wheelset at its flange (an irregularity's throw) never opens it;
+    tangent track resets it. Observations of paper_curve's circular part with the lateral
+    displacement block set; the wrapper and the learned policy reset the gate every episode."""
+    env = gym.make("irw_gym/CoupledBogie-v0", scenario="paper_curve", sensor_noise_std=0.0)
+    u = env.unwrapped
+    obs, _ = env.reset(seed=0)
+    for _ in range(700):  # into the circular curve
+        obs, *_ = env.step(np.zeros(2))
+    sl, scale = u.observation_structure["lateral_displacement_sensor"], u.obs_table.scale
+    pairs = np.asarray(u.layout.coupling_irw_pairs)
+
+    def at(y_pairs, kappa=None):
+        o = obs.copy()
+        y = np.zeros(sl.stop - sl.start)
+        y[pairs] = y_pairs
+        o[sl] = y / scale[sl]
+        if kappa is not None:
+            o[u.observation_structure["curvature"]] = kappa
+        return o
+
+    gate = C.ResidualGate(flange_lock=True)
+    with pytest.raises(RuntimeError, match="reset"):
+        gate(u, obs)
+    gate.reset(u)
+    both_one_alone = at([[0.005, 0.005], [0.006, 0.001]])  # pair I at one flange, pair II one wheelset
+    assert [gate(u, both_one_alone).tolist() for _ in range(49)] == [[0.0, 0.0]] * 49
+    assert gate(u, both_one_alone).tolist() == [1.0, 0.0]
+    freed = at([[0.0, 0.0052], [0.006, 0.001]])  # pair I's front wheelset taken off the flange
+    assert all(gate(u, freed).tolist() == [1.0, 0.0] for _ in range(300))
+    assert gate(u, at([[0.0, 0.0052], [0.006, 0.001]], kappa=0.0)).tolist() == [0.0, 0.0]  # tangent resets
+    with pytest.raises(ValueError, match="one observation per env step"):
+        gate(u, np.stack([obs, obs]))
+    for bad in ({"flange_lock": 1}, {"flange_lock": True, "flange_ramp_m": [0.0045, 0.0055]},
+                {"flange_lock": True, "flange_fade_m": [0.0025, 0.0045]}):
+        with pytest.raises(ValueError, match="residual_flange_lock"):
+            C.ResidualGate(**bad)
+    with pytest.raises(ValueError, match="residual_flange_lock need a residual_base"):
+        C.ResidualGate.from_config({"residual_flange_lock": True})
+    # training and evaluation reset the gate at every episode and agree step for step
+    config = {"residual_base": "feedback", "residual_setpoint_rad": 0.02, "residual_flange_lock": True}
+    base = R.make_controller("feedback")
+    wrapped = C.ResidualWrapper(gym.make("irw_gym/CoupledBogie-v0", scenario="paper_curve_short", **base.env_kwargs),
+                                base, gate=C.ResidualGate.from_config(config), setpoint_rad=0.02)
+    policy = C.LearnedPolicy(_ConstantModel(wrapped.unwrapped.observation_space, -0.8), config=config,
+                             base=R.make_controller("feedback"))
+    opened = []
+    for episode in range(2):
+        obs, _ = wrapped.reset(seed=episode)
+        policy.bind(wrapped)
+        for _ in range(300):
+            a = policy.predict(obs)[0]
+            obs, *_ = wrapped.step(np.full(2, -0.8))
+            np.testing.assert_allclose(a, wrapped.unwrapped.sim.command / wrapped.unwrapped.sim.params.coupling
+                                       .torque_limit_Nm, atol=1e-6)
+            opened.append(wrapped.gate._lock.state.copy())
+    assert np.array(opened).max(axis=0).tolist() == [1, 1]  # both pairs reach one flange there: the gate opened
+
+
 def test_the_residual_penalty_prices_the_policy_action():
     """reward with residual_penalty w = the reward without it - w x mean((gate x action)^2),
     the same trajectory otherwise."""
