@@ -144,8 +144,9 @@ class ResidualGate:
         self.flange_fade_m = self._bounds("residual_flange_fade_m", flange_fade_m)
         self.flange_ramp_m = self._bounds("residual_flange_ramp_m", flange_ramp_m)
         self.flange_lock = flange_lock
-        given = [k for k, v in (("residual_flange_fade_m", self.flange_fade_m), ("residual_flange_ramp_m",
-                                self.flange_ramp_m), ("residual_flange_lock", flange_lock or None)) if v is not None]
+        given = [k for k, on in (("residual_flange_fade_m", self.flange_fade_m is not None),
+                                 ("residual_flange_ramp_m", self.flange_ramp_m is not None),
+                                 ("residual_flange_lock", flange_lock)) if on]
         if len(given) > 1:
             raise ValueError(f"{' and '.join(given)} exclude each other: give one")
         self._lock = None  # the flange lock's state of the episode (reset)
