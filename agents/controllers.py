@@ -149,7 +149,7 @@ class ResidualGate:
                                  ("residual_flange_lock", flange_lock)) if on]
         if len(given) > 1:
             raise ValueError(f"{' and '.join(given)} exclude each other: give one")
-        self._lock = None  # the flange lock's state of the episode (reset)
+        self._lock, self._pairs = None, None  # the flange lock's state of the episode and the env's pairs (reset)
 
     @staticmethod
     def _bounds(key: str, value):
@@ -184,6 +184,7 @@ class ResidualGate:
             from agents.feedback import GATE_LOCK, FlangeLockState  # agents.feedback imports this module
 
             self._lock = FlangeLockState(GATE_LOCK, env.layout.n_couplings, env.dt)
+            self._pairs = np.asarray(env.layout.coupling_irw_pairs, dtype=np.int64)  # (pairs, 2) IRW indices
 
     def __call__(self, env, observation):
         """The gate per coupling (1.0 when inactive). ``env``: the unwrapped env."""
@@ -202,7 +203,7 @@ class ResidualGate:
             if obs.ndim != 1:
                 raise ValueError(f"residual_flange_lock: the gate takes one observation per env step, got shape "
                                  f"{obs.shape}")
-            y = observed(env, obs, "lateral_displacement_sensor")[np.asarray(env.layout.coupling_irw_pairs)]
+            y = observed(env, obs, "lateral_displacement_sensor")[self._pairs]
             curve = curve_gate(env, obs) > 0.0
             g = g * self._lock.update(y, curve, float(observed(env, obs, "speed")[0])).astype(np.float64)
         return g
