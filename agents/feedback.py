@@ -73,6 +73,14 @@ KP_N_M_PER_RAD = 1e5
 KI_N_M_PER_RAD_S = 5e5
 
 
+def _check_ranges(obj, ranges: dict[str, tuple[float, float]]) -> None:
+    """ValueError naming the dataclass field of ``obj`` outside its [lo, hi]."""
+    for k, (lo, hi) in ranges.items():
+        v = getattr(obj, k)
+        if not (lo <= float(v) <= hi):
+            raise ValueError(f"{type(obj).__name__}.{k} must be in [{lo:g}, {hi:g}], got {v!r}")
+
+
 @dataclass(frozen=True)
 class FlangeLock:
     """Not part of ``feedback``: when both wheelsets of a coupled pair run at the same flange on
@@ -109,12 +117,9 @@ class FlangeLock:
     off_s: float = 1.0
 
     def __post_init__(self):
-        checks = {"factor": (0.0, 3.0), "on_m": (0.001, 0.02), "hold_s": (0.0, 10.0), "max_speed_m_s": (0.0, 100.0),
-                  "out_m": (0.0, 0.005), "off_m": (0.0, 0.02), "off_s": (0.0, 30.0)}
-        for k, (lo, hi) in checks.items():
-            v = getattr(self, k)
-            if not (lo <= float(v) <= hi):
-                raise ValueError(f"FlangeLock.{k} must be in [{lo:g}, {hi:g}], got {v!r}")
+        _check_ranges(self, {"factor": (0.0, 3.0), "on_m": (0.001, 0.02), "hold_s": (0.0, 10.0),
+                             "max_speed_m_s": (0.0, 100.0), "out_m": (0.0, 0.005), "off_m": (0.0, 0.02),
+                             "off_s": (0.0, 30.0)})
 
 
 RADIAL, LOCKED, BLOCKED = 0, 1, 2  # FlangeLock states per pair
@@ -169,13 +174,131 @@ class FlangeLockState:
         return self.state == LOCKED
 
 
+IDLE, TRIAL, TRIAL_OTHER, HOLD, DONE = range(5)  # SetpointProbe phases per pair
+
+
+@dataclass(frozen=True)
+class SetpointProbe:
+    """Try a large setpoint on a pair that runs at one flange, keep it where it frees a wheelset.
+
+    An experiment, not part of ``feedback`` nor of the registry (``scripts/flange_lock_study.py``
+    runs it; docs/control.md section 12: on training-sampler curves it does not beat ``feedback``).
+    Section 6 found the pair state behind most of passive_best's gain, one wheelset of a pair off
+    the flange both run at, to be a differential setpoint of about +-16 mrad that the PI holds
+    stably, right on a third of the curves and very wrong on another third; section 11's learned
+    setpoint residuals did not learn *when*. The probe asks the plant instead, per pair, on
+    curves only, from the lateral displacement sensors and the frames' yaw to their car bodies:
+
+    * **lock** (``lock``, :class:`FlangeLockState`): both wheelsets beyond ``lock.on_m`` on one
+      side for ``lock.hold_s`` [s], and their estimated attack angles (the frames' yaw to their
+      car bodies minus a radial wheelset's, :meth:`FeedbackController.attack_angles`) at least
+      ``alpha_min_rad`` on average over the last ``lock.hold_s`` (a first-order mean): the pair
+      runs at one flange with the attack angle that wears it, not on its tread near the flange.
+      The probe starts, once per curve;
+    * **trial** of ``first_sign`` x ``magnitude_rad`` over the radial setpoint (ramped at
+      ``magnitude_rad`` / ``ramp_s``), held ``trial_s`` [s] once reached; then a pair split for
+      ``split_s`` [s] up to then, one wheelset less than ``free_m`` [m] toward the lock's side
+      (it left that flange) and the other still beyond ``lock.on_m`` at it, whose mean |attack
+      angle| (the first-order mean) is at most ``alpha_ratio`` x its value at the lock, keeps it
+      (**hold**); else the other sign is tried the same way, else the probe gives up (**done**:
+      radial for the rest of the curve);
+    * **abort** (done) during a trial: a wheelset ``lock.out_m`` further out than at the lock (the
+      lock's hard-stop test: it was not at its flange), or both wheelsets beyond ``lock.on_m`` at
+      the other flange (the setpoint moved the pair's common mode, not one wheelset);
+    * **hold lost**: both wheelsets back at the lock's flange (beyond ``lock.on_m``), or both at the
+      other one, for ``trial_s``: done. Tangent track resets every pair (the setpoint drops to
+      radial at once).
+    """
+
+    magnitude_rad: float = 0.016
+    first_sign: float = -1.0
+    trial_s: float = 3.0
+    ramp_s: float = 1.0
+    free_m: float = 0.003
+    split_s: float = 0.5
+    alpha_min_rad: float = 0.005
+    alpha_ratio: float = 1.1
+    lock: FlangeLock = GATE_LOCK
+
+    def __post_init__(self):
+        _check_ranges(self, {"magnitude_rad": (0.0, 0.05), "trial_s": (0.1, 30.0), "ramp_s": (0.02, 10.0),
+                             "free_m": (-0.01, 0.01), "split_s": (0.0, 30.0), "alpha_min_rad": (0.0, 0.05),
+                             "alpha_ratio": (0.0, 10.0)})
+        if self.first_sign not in (-1.0, 1.0):
+            raise ValueError(f"SetpointProbe.first_sign must be -1 or +1, got {self.first_sign!r}")
+        if not isinstance(self.lock, FlangeLock):
+            raise ValueError(f"SetpointProbe.lock must be a FlangeLock, got {self.lock!r}")
+
+
+class SetpointProbeState:
+    """A :class:`SetpointProbe` over one episode: the setpoint [rad] of each pair, per step."""
+
+    def __init__(self, probe: SetpointProbe, n_pairs: int, dt_s: float):
+        self.probe, self.dt, n = probe, float(dt_s), int(n_pairs)
+        self.lock = FlangeLockState(probe.lock, n, dt_s)
+        self.phase = np.full(n, IDLE)
+        self.timer = np.zeros(n)  # time in the trial at its full setpoint (TRIAL, TRIAL_OTHER), or lost (HOLD) [s]
+        self.split_timer = np.zeros(n)  # how long the pair has been split in the trial [s]
+        self.sign = np.zeros(n)  # the trial's or hold's sign (+1 / -1)
+        self.side = np.zeros(n)  # +1 / -1: the lock's side (+ left)
+        self.at_lock = np.zeros((n, 2))  # both wheelsets' displacements toward that side at the lock [m]
+        self.setpoint = np.zeros(n)  # [rad], over radial, x sign(curvature) in the law
+        self.alpha_mean = np.zeros(n)  # first-order mean over lock.hold_s of the pair's mean |attack angle| [rad]
+        self.alpha_at_lock = np.zeros(n)  # its value at the lock [rad]
+
+    def update(self, y_pair: np.ndarray, alpha_pair: np.ndarray, curve: np.ndarray, speed: float) -> np.ndarray:
+        """Advance every pair by one step; the setpoint of each pair [rad]. ``y_pair``: the lateral
+        displacement sensors of each pair's two wheelsets (pairs, 2) [m], + left; ``alpha_pair``:
+        their estimated attack angles (pairs, 2) [rad]; ``curve``: True per pair on a curve;
+        ``speed`` [m/s]."""
+        P, dt = self.probe, self.dt
+        y = np.asarray(y_pair, dtype=float)
+        a = np.mean(np.abs(np.asarray(alpha_pair, dtype=float)), axis=1)
+        self.alpha_mean += min(1.0, dt / max(P.lock.hold_s, dt)) * (a - self.alpha_mean)
+        locked = self.lock.update(y, curve, speed)
+        start = (self.phase == IDLE) & locked & (self.alpha_mean >= P.alpha_min_rad)
+        self.side = np.where(start, self.lock.side, self.side)
+        self.at_lock = np.where(start[:, None], self.lock.side[:, None] * y, self.at_lock)
+        self.sign = np.where(start, P.first_sign, self.sign)
+        self.alpha_at_lock = np.where(start, self.alpha_mean, self.alpha_at_lock)
+        self.timer = np.where(start, 0.0, self.timer)
+        self.phase = np.where(start, TRIAL, self.phase)
+        s = self.side[:, None] * y  # toward the lock's side [m]
+        trial = (self.phase == TRIAL) | (self.phase == TRIAL_OTHER)
+        at_target = np.abs(self.setpoint - self.sign * P.magnitude_rad) < 1e-12  # the ramp is over
+        self.timer = np.where(trial & at_target, self.timer + dt, self.timer)
+        split = (np.min(s, axis=1) < P.free_m) & (np.max(s, axis=1) > P.lock.on_m)
+        self.split_timer = np.where(start, 0.0, np.where(trial & split, self.split_timer + dt, 0.0))
+        abort = trial & (np.any(s > self.at_lock + P.lock.out_m, axis=1) | np.all(s < -P.lock.on_m, axis=1))
+        judged = trial & ~abort & (self.timer >= P.trial_s)
+        freed = split & (self.split_timer >= P.split_s) & (self.alpha_mean <= P.alpha_ratio * self.alpha_at_lock)
+        flip = judged & ~freed & (self.phase == TRIAL)
+        self.phase = np.select([abort | (judged & ~freed & ~flip), judged & freed, flip],
+                               [DONE, HOLD, TRIAL_OTHER], self.phase)
+        self.sign = np.where(flip, -self.sign, self.sign)
+        self.timer = np.where(flip | (judged & freed), 0.0, self.timer)
+        self.split_timer = np.where(flip, 0.0, self.split_timer)
+        hold = self.phase == HOLD
+        lost = np.all(s > P.lock.on_m, axis=1) | np.all(s < -P.lock.on_m, axis=1)
+        self.timer = np.where(hold, np.where(lost, self.timer + dt, 0.0), self.timer)
+        self.phase = np.where(hold & (self.timer >= P.trial_s), DONE, self.phase)
+        active = (self.phase == TRIAL) | (self.phase == TRIAL_OTHER) | (self.phase == HOLD)
+        target = np.where(active, self.sign * P.magnitude_rad, 0.0)
+        step = P.magnitude_rad / P.ramp_s * dt
+        self.setpoint = self.setpoint + np.clip(target - self.setpoint, -step, step)
+        # tangent track resets every pair
+        self.phase = np.where(curve, self.phase, IDLE)
+        self.setpoint = np.where(curve, self.setpoint, 0.0)
+        return self.setpoint
+
+
 class FeedbackLaw:
     """The control law on physical quantities (one instance per episode: it holds the integral)."""
 
     def __init__(self, b_m: np.ndarray, k7_N_m_per_rad: np.ndarray, dt_s: float, kp: float = KP_N_M_PER_RAD,
                  ki: float = KI_N_M_PER_RAD_S, schedule=SCHEDULE, tangent_curvature: float = TANGENT_CURVATURE,
                  flange_gate_m: float | None = None, gate_on_s: float = 0.5, gate_off_s: float = 2.0,
-                 offset_rad: float = 0.0, lock: FlangeLock | None = None):
+                 offset_rad: float = 0.0, lock: FlangeLock | None = None, probe: SetpointProbe | None = None):
         self.b = np.asarray(b_m, dtype=float)
         self.k7 = np.asarray(k7_N_m_per_rad, dtype=float)
         self.dt = float(dt_s)
@@ -198,6 +321,7 @@ class FeedbackLaw:
         self.setpoint = np.zeros_like(self.b)
         self.lock = lock
         self.lock_state = None if lock is None else FlangeLockState(lock, len(self.b), self.dt)
+        self.probe_state = None if probe is None else SetpointProbeState(probe, len(self.b), self.dt)
 
     @property
     def state(self) -> np.ndarray:
@@ -210,7 +334,7 @@ class FeedbackLaw:
         f = np.interp(d, self.nodes[:, 0], self.nodes[:, 1])
         return np.where(np.abs(kappa) < self.tangent_curvature, 1.0, f)
 
-    def _pi(self, dpsi, kappa, cant, speed, y_pair=None):
+    def _pi(self, dpsi, kappa, cant, speed, y_pair=None, alpha_pair=None):
         f = self.factor(kappa, cant, speed)
         if self.flange_gate is not None and y_pair is not None:
             # soften only while the pair runs on (or at) its inner flange: a state s per pair
@@ -222,10 +346,16 @@ class FeedbackLaw:
             self.soft = np.clip(self.soft + step, 0.0, 1.0)
             f = 1.0 - self.soft * (1.0 - f)
         e = dpsi - 2.0 * self.b * kappa
+        curve = np.abs(kappa) >= self.tangent_curvature
         off = self.offset + self.setpoint
+        if self.probe_state is not None:
+            if y_pair is None:
+                raise ValueError("a FeedbackLaw with a SetpointProbe needs y_pair, the lateral displacements (pairs, 2) [m]")
+            if alpha_pair is None:
+                raise ValueError("a FeedbackLaw with a SetpointProbe needs alpha_pair, the attack angles (pairs, 2) [rad]")
+            off = off + self.probe_state.update(y_pair, alpha_pair, curve, speed)
         if np.any(off != 0.0):
             e = e - off * np.sign(kappa)
-        curve = np.abs(kappa) >= self.tangent_curvature
         w = np.where(curve, np.clip((f - 0.5) / 0.5, 0.0, 1.0), 0.0)
         if self.lock is not None:
             if y_pair is None:
@@ -236,15 +366,16 @@ class FeedbackLaw:
         self.integral = np.where(w > 0.0, self.integral + e * self.dt, 0.0)
         return f, w, -self.kp * e - self.ki * self.integral
 
-    def torque(self, dpsi, kappa, cant, speed, y_pair=None) -> np.ndarray:
+    def torque(self, dpsi, kappa, cant, speed, y_pair=None, alpha_pair=None) -> np.ndarray:
         """Actuator torque [N m] per pair, over the eq.-(7) spring; ``y_pair``: the lateral
-        displacement sensors of each pair's two wheelsets (pairs, 2) [m], + left."""
-        f, w, tau_pi = self._pi(dpsi, kappa, cant, speed, y_pair)
+        displacement sensors of each pair's two wheelsets (pairs, 2) [m], + left; ``alpha_pair``:
+        their estimated attack angles (pairs, 2) [rad] (needed by a probe only)."""
+        f, w, tau_pi = self._pi(dpsi, kappa, cant, speed, y_pair, alpha_pair)
         return -(f - 1.0) * self.k7 * dpsi + w * tau_pi
 
-    def stiffness(self, dpsi, kappa, cant, speed, y_pair=None) -> np.ndarray:
+    def stiffness(self, dpsi, kappa, cant, speed, y_pair=None, alpha_pair=None) -> np.ndarray:
         """Commanded stiffness [N m/rad] per pair (no spring)."""
-        f, w, tau_pi = self._pi(dpsi, kappa, cant, speed, y_pair)
+        f, w, tau_pi = self._pi(dpsi, kappa, cant, speed, y_pair, alpha_pair)
         radial = 2.0 * self.b * kappa
         safe = np.where(np.abs(radial) > 1e-6, radial, 1.0)
         return f * self.k7 + np.where(np.abs(radial) > 1e-6, -w * tau_pi / safe, 0.0)
@@ -258,7 +389,7 @@ class FeedbackController(Controller):
 
     def __init__(self, action_mode: str = "torque", kp: float = KP_N_M_PER_RAD, ki: float = KI_N_M_PER_RAD_S,
                  schedule=SCHEDULE, flange_gate_m: float | None = None, name: str | None = None,
-                 offset_rad: float = 0.0, lock: FlangeLock | None = None):
+                 offset_rad: float = 0.0, lock: FlangeLock | None = None, probe: SetpointProbe | None = None):
         super().__init__()
         if action_mode not in ("torque", "stiffness"):
             raise ValueError(f"action_mode must be 'torque' or 'stiffness', got {action_mode!r}")
@@ -269,7 +400,11 @@ class FeedbackController(Controller):
         self.offset_rad = float(offset_rad)
         if lock is not None and not isinstance(lock, FlangeLock):
             raise ValueError(f"lock must be a FlangeLock or None, got {lock!r}")
-        self.lock = lock
+        if probe is not None and not isinstance(probe, SetpointProbe):
+            raise ValueError(f"probe must be a SetpointProbe or None, got {probe!r}")
+        if lock is not None and probe is not None:
+            raise ValueError("give lock or probe, not both (the lock turns the PI off where the probe moves its setpoint)")
+        self.lock, self.probe = lock, probe
         self.name = name or ("feedback" if action_mode == "torque" else "feedback_stiffness")
         self.law: FeedbackLaw | None = None
 
@@ -286,11 +421,18 @@ class FeedbackController(Controller):
         couplings = u.layout.couplings
         self.law = FeedbackLaw([c.b_m for c in couplings], [c.k_psi_eq7_N_m_per_rad for c in couplings], u.dt,
                                self.gains["kp_N_m_per_rad"], self.gains["ki_N_m_per_rad_s"], self.schedule,
-                               flange_gate_m=self.flange_gate_m, offset_rad=self.offset_rad, lock=self.lock)
+                               flange_gate_m=self.flange_gate_m, offset_rad=self.offset_rad, lock=self.lock,
+                               probe=self.probe)
         st, scale = u.observation_structure, u.obs_table.scale
         self._read = {k: (st[k], scale[st[k]]) for k in ("coupling_relative_yaw", "curvature", "cant", "speed",
-                                                           "lateral_displacement_sensor")}
-        self._pairs = np.array(u.layout.coupling_irw_pairs, dtype=np.int64)
+                                                           "lateral_displacement_sensor", "frame_car_relative_yaw")}
+        L = u.layout
+        self._pairs = np.array(L.coupling_irw_pairs, dtype=np.int64)
+        # each IRW wheelset's nominal position ahead of its car body's centre [m] (pairs, 2): a radial
+        # wheelset there yaws by kappa x that to the car body, which lies along its supports' chord
+        cars = {c.name: c.x_m for c in L.cars}  # (a wheelset without a car body: no estimate, NaN)
+        ahead = np.array([L.wheelsets[k].x_nominal_m - cars.get(L.wheelsets[k].car, np.nan) for k in L.irw_wheelsets])
+        self._ahead = ahead[self._pairs]
         self._action_type = u.action_type
 
     def set_setpoint(self, setpoint_rad) -> None:
@@ -310,6 +452,19 @@ class FeedbackController(Controller):
         sl, scale = self._read[key]
         return np.asarray(obs[sl], dtype=np.float64) * scale
 
+    def attack_angles(self, obs: np.ndarray) -> np.ndarray:
+        """Each IRW wheelset's attack angle estimated from the sensors (pairs, 2) [rad], + counter-
+        clockwise: its frame's yaw to its car body (``frame_car_relative_yaw``; the frame carries
+        the wheelset) minus a radial wheelset's there, kappa x its position ahead of the car body's
+        centre (the car lies along the chord of its supports; database curvature at the pair).
+        On the circular part of an R 150 m curve its error's median is below 1 mrad, its 90th
+        percentile below 2.5 mrad (the test; docs/control.md section 12): the car body's own
+        lateral offsets at its supports and the frame-wheelset yaw are left out."""
+        if self.law is None:
+            raise RuntimeError(f"controller {self.name!r} is not bound to an env: call bind(env) after env.reset()")
+        fcy = self._value(obs, "frame_car_relative_yaw")[self._pairs]
+        return fcy - self._value(obs, "curvature")[:, None] * self._ahead
+
     def _act(self, obs, deterministic):
         if self.law is None:
             raise RuntimeError(f"controller {self.name!r} is not bound to an env: call bind(env) after env.reset()")
@@ -318,13 +473,15 @@ class FeedbackController(Controller):
         cant = self._value(obs, "cant")
         speed = float(self._value(obs, "speed")[0])
         y = self._value(obs, "lateral_displacement_sensor")[self._pairs]  # (pairs, 2) [m], + left
+        alpha = None if self.probe is None else self.attack_angles(obs)
         if self.action_mode == "torque":
-            cmd = self.law.torque(dpsi, kappa, cant, speed, y)
+            cmd = self.law.torque(dpsi, kappa, cant, speed, y, alpha)
         else:
-            cmd = self.law.stiffness(dpsi, kappa, cant, speed, y)
+            cmd = self.law.stiffness(dpsi, kappa, cant, speed, y, alpha)
         return self._action_type.from_physical(cmd)
 
     def describe(self):
         return {**super().describe(), "action_mode": self.action_mode, "gains": dict(self.gains),
                 "schedule": self.schedule, "offset_rad": self.offset_rad,
-                "flange_lock": None if self.lock is None else asdict(self.lock)}
+                "flange_lock": None if self.lock is None else asdict(self.lock),
+                "setpoint_probe": None if self.probe is None else asdict(self.probe)}

@@ -232,3 +232,160 @@ def test_release_count_of_wear_floor():
     assert wf.released_pairs(eq7, [90.0, 2800.0, 2900.0, 50.0], [(0, 1), (2, 3)]) == 1  # pair II: eq. 7 below 500 N
     assert wf.released_pairs(eq7, [901.0, 2800.0, 1000.0, 1000.0], [(0, 1), (2, 3)]) == 0  # 901 > 2700 / 3
     assert wf.released_pairs(eq7, [3000.0, 899.0, 3000.0, 50.0], [(0, 1), (2, 3)]) == 1  # the rear one, 899 < 900
+
+
+# --- the setpoint probe (agents/feedback.py SetpointProbe, docs/control.md section 12) ---
+
+
+def _probe_law(**probe):
+    from agents.feedback import SetpointProbe
+
+    return FeedbackLaw(b_m=[0.9, 0.9], k7_N_m_per_rad=[K7, K7], dt_s=0.02, probe=SetpointProbe(**probe))
+
+
+def _probe_steps(law, y, n, alpha=0.01, kappa=CURVE):
+    """n steps with both pairs' wheelsets at y (pairs, 2) [m] and attack angles alpha [rad] (a
+    number or (pairs, 2)); the torque of the last."""
+    a = np.broadcast_to(np.asarray(alpha, dtype=float), (2, 2))
+    for _ in range(n):
+        tau = law.torque(DPSI, kappa, np.zeros(2), 11.0, np.asarray(y, dtype=float), a)
+    return tau
+
+
+TREAD = [[0.002, 0.002], [0.002, 0.002]]  # both pairs on the tread (no lock)
+AT = [[0.006, 0.006], [0.006, 0.006]]  # both pairs at the left flange
+SPLIT = [[-0.002, 0.006], [0.006, 0.006]]  # pair I: its front wheelset off the flange, the rear one at it
+
+
+def _locked_probe():
+    """A probe whose two pairs have just locked: 2 s at 10 mrad of attack (the first-order mean
+    of |alpha| is 9.5 mrad at the lock), the last 1 s of it at the left flange."""
+    from agents.feedback import TRIAL
+
+    law = _probe_law()
+    _probe_steps(law, TREAD, 100)
+    _probe_steps(law, AT, 49)
+    assert np.all(law.probe_state.phase == 0) and np.all(law.probe_state.setpoint == 0.0)  # IDLE
+    _probe_steps(law, AT, 1)  # the lock, and the ramp's first step (0.016 / 50 per 0.02 s step)
+    assert law.probe_state.phase.tolist() == [TRIAL, TRIAL]
+    np.testing.assert_allclose(law.probe_state.alpha_at_lock, 0.01 * (1 - 0.98**150), rtol=1e-9)
+    return law
+
+
+def test_setpoint_probe_keeps_the_sign_that_takes_a_wheelset_off_the_flange():
+    """After the lock each pair ramps to -16 mrad (over 1 s) and holds it 3 s. Pair I splits with
+    smaller attack angles: it holds -16 mrad. Pair II frees nothing: it tries +16 mrad the same
+    way, then gives up (radial for the curve)."""
+    from agents.feedback import DONE, HOLD, IDLE, TRIAL, TRIAL_OTHER
+
+    law = _locked_probe()
+    st = law.probe_state
+    np.testing.assert_allclose(st.setpoint, [-0.00032, -0.00032], rtol=1e-9)
+    _probe_steps(law, AT, 24)
+    np.testing.assert_allclose(st.setpoint, [-0.008, -0.008], rtol=1e-9)
+    _probe_steps(law, AT, 25)  # the ramp is over; the trial's 3 s start
+    np.testing.assert_allclose(st.setpoint, [-0.016, -0.016], rtol=1e-9)
+    assert np.all(st.timer == 0.0)
+    alpha = [[0.006, 0.006], [0.01, 0.01]]
+    _probe_steps(law, SPLIT, 140, alpha)  # 2.8 s of the trial
+    assert st.phase.tolist() == [TRIAL, TRIAL]
+    _probe_steps(law, SPLIT, 20, alpha)
+    assert st.phase.tolist() == [HOLD, TRIAL_OTHER]
+    tau = _probe_steps(law, SPLIT, 320, alpha)  # pair II: 2 s of ramp to +16 mrad, 3 s unfreed, 1 s back
+    assert st.phase.tolist() == [HOLD, DONE]
+    np.testing.assert_allclose(st.setpoint, [-0.016, 0.0], atol=1e-12)
+    # at the radial yaw e = -setpoint x sign(kappa) = -16 mrad (sign(kappa) = -1): the PI's torque
+    # -kp e - ki int(e) pushes pair I's relative yaw toward radial + 16 mrad
+    assert tau[0] > law.kp * 0.016
+    # the hold is lost when both wheelsets are back at the lock's flange for trial_s (3 s)
+    _probe_steps(law, AT, 140)
+    assert st.phase[0] == HOLD
+    _probe_steps(law, AT, 20)
+    assert st.phase[0] == DONE
+    _probe_steps(law, AT, 1, kappa=np.zeros(2))  # tangent track resets both pairs
+    assert np.all(st.phase == IDLE) and np.all(st.setpoint == 0.0)
+
+
+def test_setpoint_probe_keeps_no_split_that_is_brief_or_raises_the_attack_angles():
+    """Pair I splits only for the last 0.2 s of its trial (split_s is 0.5 s); pair II splits for
+    the whole trial but its attack angles rise to 15 mrad (more than 1.1 x the 9.5 mrad at the
+    lock): both try the other sign. At the flange with small attack angles (a tread position
+    near it) the probe does not start."""
+    from agents.feedback import IDLE, TRIAL_OTHER
+
+    law = _locked_probe()
+    _probe_steps(law, [[0.006, 0.006], [-0.002, 0.006]], 189, [[0.01, 0.01], [0.015, 0.015]])
+    _probe_steps(law, [[-0.002, 0.006], [-0.002, 0.006]], 20, [[0.01, 0.01], [0.015, 0.015]])
+    assert law.probe_state.phase.tolist() == [TRIAL_OTHER, TRIAL_OTHER]
+    law = _probe_law()
+    _probe_steps(law, AT, 300, alpha=0.003)
+    assert np.all(law.probe_state.phase == IDLE) and np.all(law.probe_state.setpoint == 0.0)
+
+
+def test_setpoint_probe_aborts_and_rejects_bad_values():
+    from agents.feedback import DONE, TRIAL, SetpointProbe
+
+    law = _probe_law(first_sign=1.0)
+    _probe_steps(law, [[0.005, 0.005], [0.005, 0.005]], 50)
+    _probe_steps(law, [[0.005, 0.0064], [0.005, 0.0066]], 1)  # pair II's rear 1.6 mm further out: not a stop
+    assert law.probe_state.phase.tolist() == [TRIAL, DONE]
+    _probe_steps(law, [[-0.005, -0.0046], [0.005, 0.005]], 1)  # pair I's common mode moved to the other flange
+    assert law.probe_state.phase.tolist() == [DONE, DONE]
+    for kw, match in (({"magnitude_rad": 0.1}, r"SetpointProbe.magnitude_rad must be in \[0, 0.05\]"),
+                      ({"first_sign": 0.5}, "first_sign must be -1 or"), ({"trial_s": 0.0}, "trial_s"),
+                      ({"alpha_min_rad": -0.001}, "alpha_min_rad")):
+        with pytest.raises(ValueError, match=match):
+            SetpointProbe(**kw)
+    with pytest.raises(ValueError, match="needs y_pair"):
+        law.torque(DPSI, CURVE, np.zeros(2), 11.0)
+    with pytest.raises(ValueError, match="needs alpha_pair"):
+        law.torque(DPSI, CURVE, np.zeros(2), 11.0, np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="not both"):
+        FeedbackController(lock=R.make_controller("feedback_flange_passive").lock, probe=SetpointProbe())
+    assert FeedbackController(probe=SetpointProbe()).describe()["setpoint_probe"]["magnitude_rad"] == 0.016
+
+
+def test_attack_angle_estimate_from_the_sensors_follows_the_simulator_on_a_curve():
+    """FeedbackController.attack_angles (the frames' yaw to their car bodies minus a radial
+    wheelset's) against the simulator's yaw to the track tangent on the circular part of a tight
+    curve, where the radial term kappa x (position ahead of the car's centre) is 10-40 mrad. The
+    pairs are locked (two_axle coupling, actuator at zero): the wheelsets are far from radial."""
+    sc = Scenario(name="tight", track="curve", radius_m=150.0, speed_kmh=30.0, cant_mm=0.0, tangent_m=30.0,
+                  transition_m=20.0, curve_m=50.0, tangent_after_m=10.0)
+    ctrl = FeedbackController("torque")
+    env = gym.make("irw_gym/CoupledBogie-v0", scenario=sc, **{**ctrl.env_kwargs, "coupling": "two_axle"})
+    u = env.unwrapped
+    obs, _ = env.reset(seed=0)
+    ctrl.bind(env)
+    pairs, irw = np.array(u.layout.coupling_irw_pairs), list(u.layout.irw_wheelsets)
+    sl = u.observation_structure["curvature"]
+    errors, truth = [], []
+    for _ in range(600):
+        obs, _, term, trunc, _ = env.step(np.zeros(u.action_space.shape, dtype=np.float32))
+        assert not term
+        if np.all(np.abs(np.abs(obs[sl] * u.obs_table.scale[sl]) - 1 / 150.0) < 1e-6):  # both pairs on the circle
+            true = u.sim.yaw_relative()[irw][pairs]
+            errors.append(ctrl.attack_angles(obs) - true)
+            truth.append(true)
+        if trunc:
+            break
+    errors, truth = np.abs(errors), np.abs(truth)
+    assert len(errors) > 100
+    assert np.median(truth) > 4e-3  # the test means something: attack angles well above the error
+    assert np.median(errors) < 1e-3 and np.percentile(errors, 90) < 2.5e-3
+
+
+def test_flange_lock_study_builds_its_controllers_and_keeps_an_existing_file(tmp_path, capsys):
+    """scripts/flange_lock_study.py: every row builds its controller (the probe rows with their
+    SetpointProbe fields), and an existing --json or --figure is refused before any run."""
+    from agents.feedback import SetpointProbe
+
+    fls = load_script("flange_lock_study")
+    for label, (mode, factor, probe) in fls.CONTROLLERS.items():
+        ctrl = fls._controller(label)
+        assert ctrl.name == label and ctrl.action_mode == mode
+        assert (ctrl.lock is None) == (factor is None) and ctrl.probe == (None if probe is None else SetpointProbe(**probe))
+    saved = tmp_path / "study.json"
+    saved.write_text("a user's file")
+    assert fls.main(["--json", str(saved), "--draws", "1"]) == 2
+    assert saved.read_text() == "a user's file" and "--json" in capsys.readouterr().err
