@@ -93,7 +93,7 @@ def main(argv=None) -> int:
     ap.add_argument("--probe-figure", default=None,
                     help="PNG of the time histories on the curve where the setpoint probe adds the most wear")
     ap.add_argument("--json", default=None, help="write every run's totals here")
-    ap.add_argument("--force", action="store_true", help="overwrite an existing --figure or --json")
+    ap.add_argument("--force", action="store_true", help="overwrite an existing --figure, --probe-figure or --json")
     args = ap.parse_args(argv)
     if not (1 <= args.draws <= 10000):
         ap.error(f"--draws must be in [1, 10000], got {args.draws}")
@@ -136,7 +136,7 @@ def main(argv=None) -> int:
             with open(tmp, "w") as fh:
                 json.dump([{"scenario": r["scenario"], "controller": r["controller"], "totals": r["totals"],
                             "scenario_fields": r["scenario_fields"]}
-                           for r in results], fh, indent=1)
+                           for r in sorted(results, key=lambda r: (r["controller"], r["scenario"]))], fh, indent=1)
     losses = target_losses(results)
     by = {c: {r["scenario"]: r for r in results if r["controller"] == c} for c in labels}
     eq7 = sum(r["totals"]["wear_number_total_N"] for r in by["coupled_eq7"].values())

@@ -260,12 +260,12 @@ SPLIT = [[-0.002, 0.006], [0.006, 0.006]]  # pair I: its front wheelset off the 
 def _locked_probe():
     """A probe whose two pairs have just locked: 2 s at 10 mrad of attack (the first-order mean
     of |alpha| is 9.5 mrad at the lock), the last 1 s of it at the left flange."""
-    from agents.feedback import TRIAL
+    from agents.feedback import IDLE, TRIAL
 
     law = _probe_law()
     _probe_steps(law, TREAD, 100)
     _probe_steps(law, AT, 49)
-    assert np.all(law.probe_state.phase == 0) and np.all(law.probe_state.setpoint == 0.0)  # IDLE
+    assert np.all(law.probe_state.phase == IDLE) and np.all(law.probe_state.setpoint == 0.0)
     _probe_steps(law, AT, 1)  # the lock, and the ramp's first step (0.016 / 50 per 0.02 s step)
     assert law.probe_state.phase.tolist() == [TRIAL, TRIAL]
     np.testing.assert_allclose(law.probe_state.alpha_at_lock, 0.01 * (1 - 0.98**150), rtol=1e-9)
