@@ -268,8 +268,9 @@ class SetpointProbeState:
         at_target = np.abs(self.setpoint - self.sign * P.magnitude_rad) < 1e-12  # the ramp is over
         self.timer = np.where(trial & at_target, self.timer + dt, self.timer)
         split = (np.min(s, axis=1) < P.free_m) & (np.max(s, axis=1) > P.lock.on_m)
+        at_lock_flange, at_other_flange = np.all(s > P.lock.on_m, axis=1), np.all(s < -P.lock.on_m, axis=1)
         self.split_timer = np.where(start, 0.0, np.where(trial & split, self.split_timer + dt, 0.0))
-        abort = trial & (np.any(s > self.at_lock + P.lock.out_m, axis=1) | np.all(s < -P.lock.on_m, axis=1))
+        abort = trial & (np.any(s > self.at_lock + P.lock.out_m, axis=1) | at_other_flange)
         judged = trial & ~abort & (self.timer >= P.trial_s)
         freed = split & (self.split_timer >= P.split_s) & (self.alpha_mean <= P.alpha_ratio * self.alpha_at_lock)
         flip = judged & ~freed & (self.phase == TRIAL)
@@ -279,8 +280,7 @@ class SetpointProbeState:
         self.timer = np.where(flip | (judged & freed), 0.0, self.timer)
         self.split_timer = np.where(flip, 0.0, self.split_timer)
         hold = self.phase == HOLD
-        lost = np.all(s > P.lock.on_m, axis=1) | np.all(s < -P.lock.on_m, axis=1)
-        self.timer = np.where(hold, np.where(lost, self.timer + dt, 0.0), self.timer)
+        self.timer = np.where(hold, np.where(at_lock_flange | at_other_flange, self.timer + dt, 0.0), self.timer)
         self.phase = np.where(hold & (self.timer >= P.trial_s), DONE, self.phase)
         active = (self.phase == TRIAL) | (self.phase == TRIAL_OTHER) | (self.phase == HOLD)
         target = np.where(active, self.sign * P.magnitude_rad, 0.0)
@@ -335,6 +335,9 @@ class FeedbackLaw:
         return np.where(np.abs(kappa) < self.tangent_curvature, 1.0, f)
 
     def _pi(self, dpsi, kappa, cant, speed, y_pair=None, alpha_pair=None):
+        if y_pair is None and (self.lock is not None or self.probe_state is not None):
+            raise ValueError("a FeedbackLaw with a FlangeLock or a SetpointProbe needs y_pair, the lateral displacements "
+                             "(pairs, 2) [m]")
         f = self.factor(kappa, cant, speed)
         if self.flange_gate is not None and y_pair is not None:
             # soften only while the pair runs on (or at) its inner flange: a state s per pair
@@ -349,8 +352,6 @@ class FeedbackLaw:
         curve = np.abs(kappa) >= self.tangent_curvature
         off = self.offset + self.setpoint
         if self.probe_state is not None:
-            if y_pair is None:
-                raise ValueError("a FeedbackLaw with a SetpointProbe needs y_pair, the lateral displacements (pairs, 2) [m]")
             if alpha_pair is None:
                 raise ValueError("a FeedbackLaw with a SetpointProbe needs alpha_pair, the attack angles (pairs, 2) [rad]")
             off = off + self.probe_state.update(y_pair, alpha_pair, curve, speed)
@@ -358,8 +359,6 @@ class FeedbackLaw:
             e = e - off * np.sign(kappa)
         w = np.where(curve, np.clip((f - 0.5) / 0.5, 0.0, 1.0), 0.0)
         if self.lock is not None:
-            if y_pair is None:
-                raise ValueError("a FeedbackLaw with a FlangeLock needs y_pair, the lateral displacements (pairs, 2) [m]")
             locked = self.lock_state.update(y_pair, curve, speed)
             f = np.where(locked, self.lock.factor, f)
             w = np.where(locked, 0.0, w)  # locked: the factor's spring alone, the PI off (and reset)
