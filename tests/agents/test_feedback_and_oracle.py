@@ -3,6 +3,8 @@ for every deployable controller (it runs with the simulator taken away from it).
 
 from __future__ import annotations
 
+import json
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -118,6 +120,52 @@ def test_schedule_fit_picks_the_factor_that_wins_around_each_node():
     assert np.all(table[:, np.abs(dn) <= 0.1] == 1.0)
     r = fs.study(f, x[:200], w[:200], fs.losses(f, w[:200]), (8 / 3.6, 0.1))
     assert r["loo"].sum() < 0.5 * w[:200, 1].sum()  # out of sample it keeps most of the gain
+
+
+def test_setpoint_rule_picks_the_setpoint_that_wins_where_it_wins(tmp_path, capsys):
+    """scripts/fit_schedule.py --setpoints: on made-up curves where +16 mrad wins on radii below
+    600 m at cant deficiency above 0.2 m/s^2 and loses everywhere else, the rule picks +16 well
+    inside that region and radial well outside it, and keeps much of the gain leave one out; rows
+    without setpoint runs are refused with the option named."""
+    fs = load_script("fit_schedule")
+    rng = np.random.default_rng(1)
+    n = 300
+    v, d, radius = rng.uniform(1.4, 19.4, n), rng.uniform(-1.0, 1.0, n), np.exp(rng.uniform(np.log(80), np.log(3000), n))
+    win = (d > 0.2) & (radius < 600.0)
+    w7 = np.full(n, 1000.0)  # eq. 7 [N]
+    sp_w = np.column_stack([np.full(n, 3000.0), np.full(n, 900.0), np.where(win, 300.0, 3000.0)])  # -16, 0, +16
+    rows = [{"name": f"c{i}", "speed_m_s": v[i], "cant_deficiency_m_s2": d[i], "radius_m": radius[i],
+             "factors": [1.0], "runs": [{"wear_number_total_N": w7[i]}], "setpoints_mrad": [-16.0, 0.0, 16.0],
+             "setpoint_runs": [{"wear_number_total_N": q} for q in sp_w[i]]} for i in range(n)]
+    x = np.column_stack([v, d, np.log(radius)])
+    L = fs.losses(np.array([1.0, -16.0, 0.0, 16.0]), np.column_stack([w7, sp_w]))[:, 1:]
+    pick = fs.choose(x, x, L, (8 / 3.6, 0.15, 0.5), 1)
+    inner = ((d > 0.6) & (radius < 150.0)) | (d < -0.2) | (radius > 2000.0)  # away from the region's edges
+    assert np.sum(inner & win) > 10
+    np.testing.assert_array_equal(pick[inner], np.where(win, 2, 1)[inner])
+    path = tmp_path / "data.jsonl"
+    path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    assert fs.main([str(path), "--setpoints"]) == 0
+    out = capsys.readouterr().out
+    total = {line.split("|")[1].strip(): float(line.split("|")[2]) for line in out.splitlines()
+             if line.startswith("| ") and line.split("|")[2].strip().isdigit()}
+    gain = total["radial (feedback)"] - total["best per curve (hindsight)"]
+    assert gain > 0.1 * total["radial (feedback)"]
+    assert total["rule, leave one out"] < total["radial (feedback)"] - 0.4 * gain  # much of it out of sample
+    path.write_text("".join(json.dumps({k: r[k] for k in r if k != "setpoint_runs"}) + "\n" for r in rows))
+    with pytest.raises(SystemExit, match="--setpoints"):
+        fs.main([str(path), "--setpoints"])
+
+
+@pytest.mark.parametrize("bad", ["-16,x", "99", "16,16"])
+def test_schedule_data_refuses_bad_setpoints(bad, tmp_path, capsys):
+    """scripts/schedule_data.py --setpoints-mrad: a non-number, a value beyond 50 mrad or a repeat
+    is refused (exit 2, the flag named) before any run."""
+    sd = load_script("schedule_data")
+    with pytest.raises(SystemExit) as exc:
+        sd.main(["--draws", "1", f"--setpoints-mrad={bad}", "--out", str(tmp_path / "d.jsonl")])
+    assert exc.value.code == 2 and "--setpoints-mrad" in capsys.readouterr().err
+    assert not (tmp_path / "d.jsonl").exists()
 
 
 # --- the flange lock of `feedback` (agents/feedback.py FlangeLock, docs/control.md section 8) ---
