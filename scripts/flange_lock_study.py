@@ -45,6 +45,8 @@ CONTROLLERS = {
     "feedback+probe": ("torque", None, {}),
     "feedback+probe, no alpha ratio": ("torque", None, {"alpha_ratio": 10.0}),
     "feedback+probe, no alpha test": ("torque", None, {"alpha_ratio": 10.0, "alpha_min_rad": 0.0}),
+    "feedback+probe, ramp 4 s": ("torque", None, {"ramp_s": 4.0}),
+    "feedback+probe, ramp 8 s": ("torque", None, {"ramp_s": 8.0}),
 }
 
 
