@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Constant couplings, and optionally `feedback` at fixed setpoints, on curves of the training
 envelope: the data a schedule over what a controller knows is fitted to
-(``scripts/fit_schedule.py``, docs/control.md sections 5 and 6).
+(``scripts/fit_schedule.py``, docs/control.md section 5).
 
 Every curve drawn from the training sampler (``Envelope.sample``, generator seed ``--seed``:
 neither the envelope suite, whose irregularity seeds are disjoint, nor the validation set) is
