@@ -19,10 +19,11 @@ i; the wear at a factor between two of the runs is interpolated linearly), for t
 loss and for plain total wear (no penalty, no margin).
 
 With ``--setpoints`` the choices are instead the `feedback` setpoints of the data's
-``setpoint_runs`` (``schedule_data.py --setpoints-mrad``, docs/control.md section 5; the setpoints of section 6): the same
-loss L_i (still against eq. 7), minimised by kernel weighting over (V, d, ln R) directly at each
-curve's own features (setpoints are discrete: nothing to interpolate); radial (0) unless a
-setpoint beats it by ``MARGIN`` (and, as above, also fitted to plain total wear with no margin).
+``setpoint_runs`` (``schedule_data.py --setpoints-mrad``; docs/control.md section 5, the setpoints
+of section 6): the same loss L_i (still against eq. 7), minimised by kernel weighting over
+(V, d, ln R) directly at each curve's own features (setpoints are discrete: nothing to
+interpolate); radial (0) unless a setpoint beats it by ``MARGIN`` (and, as above, also fitted
+to plain total wear with no margin).
 Printed: each constant setpoint, the best per curve with hindsight, an oracle that holds a setpoint
 wherever radial's own wear says the pair runs at a flange (``ORACLE_WEAR_N``), and the rules in
 sample and leave one out.
