@@ -135,7 +135,8 @@ def setpoint_study(rows, w7, sigma) -> int:
                          "(schedule_data.py --setpoints-mrad)")
     sp = np.array(rows[0]["setpoints_mrad"], dtype=float)
     if 0.0 not in sp or len(sp) < 2:
-        raise SystemExit("fit_schedule: error: --setpoints needs the radial setpoint 0 and another among setpoints_mrad")
+        raise SystemExit("fit_schedule: error: --setpoints needs the radial setpoint 0 and another one "
+                         "among setpoints_mrad")
     j0 = list(sp).index(0.0)
     w = np.array([[run["wear_number_total_N"] for run in r["setpoint_runs"]] for r in rows])
     x = np.array([[r["speed_m_s"], r["cant_deficiency_m_s2"], np.log(r["radius_m"])] for r in rows])
@@ -173,13 +174,15 @@ def setpoint_study(rows, w7, sigma) -> int:
     nz = w[:, sp != 0.0]
     if nz.shape[1] == 2 and np.all(nz.std(axis=0) > 0):  # a correlation of two varying columns
         a, b = nz.T
-        print(f"the two nonzero setpoints: wear differs by a median {np.median(np.abs(a - b) / np.maximum(w[:, j0], W0_N)):.1%} "
-              f"of radial's, correlation {np.corrcoef(a, b)[0, 1]:.3f}")
+        rel = np.median(np.abs(a - b) / np.maximum(w[:, j0], W0_N))
+        print(f"the two nonzero setpoints: wear differs by a median {rel:.1%} of radial's, "
+              f"correlation {np.corrcoef(a, b)[0, 1]:.3f}")
     win, lose, tread = other < 0.95 * w[:, j0] - 20.0, other > 1.05 * w[:, j0] + 20.0, w[:, j0] < ORACLE_WEAR_N[0]
     span = f"; radial's wear there {w[win, j0].min():.0f} ... {w[win, j0].max():.0f} N" if win.any() else ""
     print(f"the better nonzero setpoint beats radial by 5 % + 20 N on {int(win.sum())} curves "
           f"({np.sum(w[win, j0] - other[win]):.0f} N together{span}), loses by as much on {int(lose.sum())}, "
-          f"{int(np.sum(lose & tread))} of them among the {int(tread.sum())} where radial wears < {ORACLE_WEAR_N[0]:g} N")
+          f"{int(np.sum(lose & tread))} of them among the {int(tread.sum())} where radial wears "
+          f"< {ORACLE_WEAR_N[0]:g} N")
     return 0
 
 

@@ -130,7 +130,8 @@ def test_setpoint_rule_picks_the_setpoint_that_wins_where_it_wins(tmp_path, caps
     fs = load_script("fit_schedule")
     rng = np.random.default_rng(1)
     n = 300
-    v, d, radius = rng.uniform(1.4, 19.4, n), rng.uniform(-1.0, 1.0, n), np.exp(rng.uniform(np.log(80), np.log(3000), n))
+    v, d = rng.uniform(1.4, 19.4, n), rng.uniform(-1.0, 1.0, n)  # speed [m/s], cant deficiency [m/s^2]
+    radius = np.exp(rng.uniform(np.log(80), np.log(3000), n))  # [m]
     win = (d > 0.2) & (radius < 600.0)
     w7 = np.full(n, 1000.0)  # eq. 7 [N]
     sp_w = np.column_stack([np.full(n, 3000.0), np.full(n, 900.0), np.where(win, 300.0, 3000.0)])  # -16, 0, +16
