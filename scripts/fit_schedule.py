@@ -203,6 +203,9 @@ def main(argv=None) -> int:
         return setpoint_study(rows, w7, (*sigma, args.sigma_log_radius))
     print(f"{len(rows)} curves of the training envelope; factors {[float(q) for q in f]} x eq. 7; "
           f"eq. 7 total {w7.sum():.0f} N; kernel scales {args.sigma_speed:g} km/h, {args.sigma_deficiency:g} m/s^2")
+    print("each constant on every curve: " + ", ".join(
+        f"f = {q:g} {w[:, j].sum() / w7.sum():.3f} x ({int(np.sum(w[:, j] > 1.05 * w7 + 20.0))} lost)"
+        for j, q in enumerate(f)))
     best = w.min(axis=1)
     print(f"best constant per curve (hindsight, knowing the plant): {best.sum() / w7.sum():.3f} x eq. 7")
     wins = best < 0.95 * w7
