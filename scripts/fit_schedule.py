@@ -65,10 +65,20 @@ def load(path):
     return rows, f, x, w
 
 
+def excess(w, w7):
+    """Wear [N] beyond the loss rule's allowance against eq. 7's ``w7`` [N] (5 % + 20 N): > 0 is a loss."""
+    return w - 1.05 * w7 - 20.0
+
+
+def n_lost(y, w7) -> int:
+    """How many curves of wear ``y`` [N] lose to eq. 7's ``w7`` [N] by the rule of :func:`excess`."""
+    return int(np.sum(excess(y, w7) > 0.0))
+
+
 def penalised(w, w7):
     """L_i of every curve (rows of ``w``, wear [N] per choice) against its eq.-7 wear ``w7`` [N]
     (curves x 1): relative wear with the penalty for losing (module docstring)."""
-    return (w + LOSS_WEIGHT * np.maximum(0.0, w - 1.05 * w7 - 20.0)) / (w7 + W0_N)
+    return (w + LOSS_WEIGHT * np.maximum(0.0, excess(w, w7))) / (w7 + W0_N)
 
 
 def losses(f, w):
@@ -143,8 +153,7 @@ def setpoint_study(rows, w7, sigma) -> int:
     L = penalised(w, w7[:, None])
 
     def line(label, y):
-        lost = int(np.sum(y > 1.05 * w7 + 20.0))
-        print(f"| {label} | {y.sum():.0f} | {y.sum() / w7.sum():.3f} | {lost} |")
+        print(f"| {label} | {y.sum():.0f} | {y.sum() / w7.sum():.3f} | {n_lost(y, w7)} |")
 
     print(f"\n## feedback setpoints {[float(v) for v in sp]} mrad; kernel over (V, d, ln R), scales "
           f"{sigma[0] * 3.6:g} km/h, {sigma[1]:g} m/s^2, {sigma[2]:g}\n")
@@ -177,7 +186,7 @@ def setpoint_study(rows, w7, sigma) -> int:
         rel = np.median(np.abs(a - b) / np.maximum(w[:, j0], W0_N))
         print(f"the two nonzero setpoints: wear differs by a median {rel:.1%} of radial's, "
               f"correlation {np.corrcoef(a, b)[0, 1]:.3f}")
-    win, lose, tread = other < 0.95 * w[:, j0] - 20.0, other > 1.05 * w[:, j0] + 20.0, w[:, j0] < ORACLE_WEAR_N[0]
+    win, lose, tread = other < 0.95 * w[:, j0] - 20.0, excess(other, w[:, j0]) > 0.0, w[:, j0] < ORACLE_WEAR_N[0]
     span = f"; radial's wear there {w[win, j0].min():.0f} ... {w[win, j0].max():.0f} N" if win.any() else ""
     print(f"the better nonzero setpoint beats radial by 5 % + 20 N on {int(win.sum())} curves "
           f"({np.sum(w[win, j0] - other[win]):.0f} N together{span}), loses by as much on {int(lose.sum())}, "
@@ -204,7 +213,7 @@ def main(argv=None) -> int:
     print(f"{len(rows)} curves of the training envelope; factors {[float(q) for q in f]} x eq. 7; "
           f"eq. 7 total {w7.sum():.0f} N; kernel scales {args.sigma_speed:g} km/h, {args.sigma_deficiency:g} m/s^2")
     print("each constant on every curve: " + ", ".join(
-        f"f = {q:g} {w[:, j].sum() / w7.sum():.3f} x ({int(np.sum(w[:, j] > 1.05 * w7 + 20.0))} lost)"
+        f"f = {q:g} {w[:, j].sum() / w7.sum():.3f} x ({n_lost(w[:, j], w7)} lost)"
         for j, q in enumerate(f)))
     best = w.min(axis=1)
     print(f"best constant per curve (hindsight, knowing the plant): {best.sum() / w7.sum():.3f} x eq. 7")
@@ -229,7 +238,7 @@ def main(argv=None) -> int:
         print(f"\nnodes off eq. 7: {int(np.sum(r['table'] != 1.0))} of {r['table'].size}")
         for name in ("in_sample", "loo"):
             y = r[name]
-            lost = int(np.sum(y > 1.05 * w7 + 20.0))
+            lost = n_lost(y, w7)
             print(f"{name.replace('_', ' ').replace('loo', 'leave one out')}: total {y.sum():.0f} N = "
                   f"{y.sum() / w7.sum():.3f} x eq. 7; lost to eq. 7 (> 5 % + 20 N) on {lost} of {len(rows)} curves")
     return 0
