@@ -112,7 +112,7 @@ def plot(res: dict, curves: list[str], draws: list[int], names: list[str], path)
     groups = list(dict.fromkeys(group.values()))
     colour = {g: f"C{i}" for i, g in enumerate(groups)}
     marker = {0: "o", 1: "s", 2: "^", 3: "v", 4: "D"}
-    fig, ax = plt.subplots(figsize=(12, 4.8))
+    fig, ax = plt.subplots(figsize=(13.5, 4.8))
     x = np.arange(len(order))
     width = 0.8 / len(groups)
     for gi, g in enumerate(groups):
@@ -126,12 +126,12 @@ def plot(res: dict, curves: list[str], draws: list[int], names: list[str], path)
         ax.scatter([], [], color="0.4", marker=marker.get(d, "x"), s=14,
                    label=f"draw {d}" + (" (the suite)" if d == 0 else " (fresh)"))
     ax.axhline(1.0, color="k", lw=0.8)
-    ax.set_xticks(x, [f"{c}\n{res[(c, 0, 'coupled_eq7')][WEAR] / 1e3:.1f} kN" for c in order], fontsize=7)
+    ax.set_xticks(x, [f"{c}\n{res[(c, 0, 'coupled_eq7')][WEAR] / 1e3:.1f}" for c in order], fontsize=7)
     ax.set_ylabel("IRW wear / eq. 7's on the same draw")
     ax.set_yscale("log")
     ax.grid(True, which="both", axis="y", alpha=0.3)
     ax.set_title("The envelope suite's curves on irregular track, on their own irregularity draw and fresh ones "
-                 "(eq. 7's wear on the suite's draw below each name)", fontsize=10)
+                 "(below each name: eq. 7's wear on the suite's draw [kN])", fontsize=10)
     ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
     with atomic_path(path) as tmp:
