@@ -663,8 +663,14 @@ def summary_table(results: list[dict], controllers: list[str], reference: str = 
 #: quantity, the largest 2 m sliding mean (Y/Q)_2m: the largest sample of the instantaneous
 #: Y/Q is set by which impact on irregular track happens to be the hardest, and moves by more
 #: than the rule's margin when eq. (7)'s own spring changes by 1 % (scripts/yq_scatter.py).
+def wear_allowance_N(reference_N):
+    """The most total IRW wear [N] a controller may leave on a curve and still keep the wear rule
+    against the reference's ``reference_N`` [N]: 5 % + 20 N over it (scalars or arrays)."""
+    return 1.05 * reference_N + 20.0
+
+
 TARGET_RULES = {  # rule name: (total key, holds(controller value, reference value))
-    "wear": ("wear_number_total_N", lambda c, r: c <= 1.05 * r + 20.0),
+    "wear": ("wear_number_total_N", lambda c, r: c <= wear_allowance_N(r)),
     "flange": ("flange_contact_share", lambda c, r: c <= r + 0.02),
     "Y/Q": ("max_Y_over_Q_2m", lambda c, r: c <= 1.02 * r + 0.01),
     "derailment": ("derailed", lambda c, r: not c),

@@ -53,6 +53,7 @@ def _wear(job):
 
 
 def main(argv=None) -> None:
+    from agents.evaluate import wear_allowance_N
     from irw_gym.envs.envelope import default_envelope
     from irw_gym.physics.scenario import Scenario
 
@@ -83,7 +84,7 @@ def main(argv=None) -> None:
     print("| controller | total wear [N] | vs eq. 7 | curves lost to eq. 7 (> 5 % + 20 N) |")
     print("|---|---|---|---|")
     for j, k in enumerate(kinds):
-        lost = int(np.sum(w[:, j] > 1.05 * w[:, 0] + 20.0))
+        lost = int(np.sum(w[:, j] > wear_allowance_N(w[:, 0])))
         print(f"| {k} | {w[:, j].sum():.0f} | {w[:, j].sum() / w[:, 0].sum():.3f} | {lost} |")
     # 3. gains
     kps, kis = (5e4, 1e5, 2e5), (1e5, 3e5, 5e5, 1e6)

@@ -39,6 +39,8 @@ import sys
 
 import numpy as np
 
+from agents.evaluate import wear_allowance_N
+
 SPEED_KMH = (5.0, 10.0, 20.0, 35.0, 50.0, 70.0)  # grid nodes, speed [km/h]
 DEFICIENCY = (-1.0, -0.6, -0.3, -0.1, 0.1, 0.3, 0.6, 1.0)  # grid nodes, cant deficiency [m/s^2]
 W0_N = 50.0
@@ -66,8 +68,9 @@ def load(path):
 
 
 def excess(w, w7):
-    """Wear [N] beyond the loss rule's allowance against eq. 7's ``w7`` [N] (5 % + 20 N): > 0 is a loss."""
-    return w - 1.05 * w7 - 20.0
+    """Wear [N] beyond the loss rule's allowance against eq. 7's ``w7`` [N]
+    (the benchmark's wear rule, 5 % + 20 N): > 0 is a loss."""
+    return w - wear_allowance_N(w7)
 
 
 def n_lost(y, w7) -> int:
