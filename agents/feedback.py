@@ -101,7 +101,13 @@ class FlangeLock:
     * **unlock**: both wheelsets within ``off_m`` [m] of the centre (on the lock's side) for
       ``off_s`` [s]: the pair has left its flange (back to the radial PI, may lock again).
 
-    In torque mode the factor is emulated over the eq.-(7) spring, tau = -(factor - 1) k7 dpsi.
+    In torque mode the factor is emulated over the eq.-(7) spring, tau = -(factor - 1) k7 dpsi,
+    and ``bias_Nm`` [N m] x the lock's side (+1: both wheelsets at the left flange) is added
+    while the pair is locked (torque mode only; 0: none; docs/control.md section 13). With
+    ``alpha_min_rad`` > 0 the lock also needs the pair's mean |attack angle|, estimated from the
+    sensors (:meth:`FeedbackController.attack_angles`, a first-order mean over ``hold_s``), at
+    least that large: at the flange with the attack angle that wears it, not on the tread near it
+    (section 12's test).
     A factor above 1 is a stiffness the actuator cannot emulate at the env's 50 Hz with its lag
     (10-35 ms): the relative-yaw loop goes unstable, oscillations of a few steps' period that
     grow toward the torque limit (section 8 measures them). In stiffness mode the factor is the
@@ -115,11 +121,14 @@ class FlangeLock:
     out_m: float = 0.0015
     off_m: float = 0.003
     off_s: float = 1.0
+    bias_Nm: float = 0.0
+    alpha_min_rad: float = 0.0
 
     def __post_init__(self):
         _check_ranges(self, {"factor": (0.0, 3.0), "on_m": (0.001, 0.02), "hold_s": (0.0, 10.0),
                              "max_speed_m_s": (0.0, 100.0), "out_m": (0.0, 0.005), "off_m": (0.0, 0.02),
-                             "off_s": (0.0, 30.0)})
+                             "off_s": (0.0, 30.0), "bias_Nm": (-15e3, 15e3),
+                             "alpha_min_rad": (0.0, 0.05)})
 
 
 RADIAL, LOCKED, BLOCKED = 0, 1, 2  # FlangeLock states per pair
@@ -144,15 +153,24 @@ class FlangeLockState:
         self.free_timer = np.zeros(n)  # how long both have been within off_m (LOCKED) [s]
         self.side = np.zeros(n)  # +1 / -1: the side of the lock (+ left)
         self.at_lock = np.zeros((n, 2))  # both wheelsets' displacements toward that side at the lock [m]
+        self.alpha_mean = np.zeros(n)  # first-order mean over hold_s of the pair's mean |attack angle| [rad]
 
-    def update(self, y_pair: np.ndarray, curve: np.ndarray, speed: float) -> np.ndarray:
+    def update(self, y_pair: np.ndarray, curve: np.ndarray, speed: float, alpha_pair=None) -> np.ndarray:
         """Advance every pair by one step of dt; True where a pair is locked. ``y_pair``: the
         lateral displacement sensors of each pair's two wheelsets (pairs, 2) [m], + left;
-        ``curve``: True per pair on a curve (tangent track resets the pair); ``speed`` [m/s]."""
+        ``curve``: True per pair on a curve (tangent track resets the pair); ``speed`` [m/s];
+        ``alpha_pair``: their estimated attack angles (pairs, 2) [rad], needed with
+        ``alpha_min_rad`` > 0."""
         L, dt = self.lock, self.dt
         y = np.asarray(y_pair, dtype=float)  # (pairs, 2) [m], + left
         side_now = np.sign(y[:, 0])
         same = np.all(np.abs(y) > L.on_m, axis=1) & (side_now == np.sign(y[:, 1])) & (speed <= L.max_speed_m_s)
+        if L.alpha_min_rad > 0.0:
+            if alpha_pair is None:
+                raise ValueError("a FlangeLock with alpha_min_rad > 0 needs alpha_pair, the attack angles (pairs, 2) [rad]")
+            a = np.mean(np.abs(np.asarray(alpha_pair, dtype=float)), axis=1)
+            self.alpha_mean += min(1.0, dt / max(L.hold_s, dt)) * (a - self.alpha_mean)
+            same = same & (self.alpha_mean >= L.alpha_min_rad)
         radial = self.state == RADIAL
         self.timer = np.where(radial & same, self.timer + dt, 0.0)  # the hold
         lock_now = radial & (self.timer >= L.hold_s)
@@ -359,7 +377,7 @@ class FeedbackLaw:
             e = e - off * np.sign(kappa)
         w = np.where(curve, np.clip((f - 0.5) / 0.5, 0.0, 1.0), 0.0)
         if self.lock is not None:
-            locked = self.lock_state.update(y_pair, curve, speed)
+            locked = self.lock_state.update(y_pair, curve, speed, alpha_pair)
             f = np.where(locked, self.lock.factor, f)
             w = np.where(locked, 0.0, w)  # locked: the factor's spring alone, the PI off (and reset)
         self.integral = np.where(w > 0.0, self.integral + e * self.dt, 0.0)
@@ -370,7 +388,10 @@ class FeedbackLaw:
         displacement sensors of each pair's two wheelsets (pairs, 2) [m], + left; ``alpha_pair``:
         their estimated attack angles (pairs, 2) [rad] (needed by a probe only)."""
         f, w, tau_pi = self._pi(dpsi, kappa, cant, speed, y_pair, alpha_pair)
-        return -(f - 1.0) * self.k7 * dpsi + w * tau_pi
+        tau = -(f - 1.0) * self.k7 * dpsi + w * tau_pi
+        if self.lock is not None and self.lock.bias_Nm != 0.0:
+            tau = tau + np.where(self.lock_state.state == LOCKED, self.lock.bias_Nm * self.lock_state.side, 0.0)
+        return tau
 
     def stiffness(self, dpsi, kappa, cant, speed, y_pair=None, alpha_pair=None) -> np.ndarray:
         """Commanded stiffness [N m/rad] per pair (no spring)."""
@@ -401,6 +422,8 @@ class FeedbackController(Controller):
             raise ValueError(f"lock must be a FlangeLock or None, got {lock!r}")
         if probe is not None and not isinstance(probe, SetpointProbe):
             raise ValueError(f"probe must be a SetpointProbe or None, got {probe!r}")
+        if lock is not None and lock.bias_Nm != 0.0 and action_mode != "torque":
+            raise ValueError(f"FlangeLock.bias_Nm is a torque: torque mode only, got action_mode={action_mode!r}")
         if lock is not None and probe is not None:
             raise ValueError("give lock or probe, not both (the lock turns the PI off where the probe moves its setpoint)")
         self.lock, self.probe = lock, probe
@@ -472,7 +495,8 @@ class FeedbackController(Controller):
         cant = self._value(obs, "cant")
         speed = float(self._value(obs, "speed")[0])
         y = self._value(obs, "lateral_displacement_sensor")[self._pairs]  # (pairs, 2) [m], + left
-        alpha = None if self.probe is None else self.attack_angles(obs)
+        needs_alpha = self.probe is not None or (self.lock is not None and self.lock.alpha_min_rad > 0.0)
+        alpha = self.attack_angles(obs) if needs_alpha else None
         if self.action_mode == "torque":
             cmd = self.law.torque(dpsi, kappa, cant, speed, y, alpha)
         else:

@@ -260,6 +260,48 @@ def test_flange_passive_leaves_a_pair_at_one_flange_to_the_eq7_spring():
     assert tau[1] != 0.0 and k[0] == K7 and k[1] != K7
 
 
+def test_flange_bias_adds_its_torque_toward_the_lock_side_only_while_locked():
+    """FlangeLock.bias_Nm (scripts/flange_bias_study.py, docs/control.md section 13): pair I at the
+    left flange, pair II at the right one, both locked after the hold: each gets bias x its lock's
+    side (+1 left) over what the same lock without the bias commands; nothing before the lock,
+    nothing once tangent track has reset it; torque mode only."""
+    from agents.feedback import LOCKED, FlangeLock
+
+    biased, plain = _law(factor=1.0, bias_Nm=4000.0), _law(factor=1.0)
+    y = [[0.006, 0.006], [-0.006, -0.006]]
+    dpsi = DPSI + 1e-3  # off radial: the PI acts before the lock
+    for i in range(60):
+        tb = biased.torque(dpsi, CURVE, np.zeros(2), 11.0, np.asarray(y))
+        tp = plain.torque(dpsi, CURVE, np.zeros(2), 11.0, np.asarray(y))
+        if i < 49:
+            np.testing.assert_array_equal(tb, tp)
+    assert biased.state.tolist() == [LOCKED, LOCKED]
+    np.testing.assert_allclose(tb - tp, [4000.0, -4000.0])
+    tb = biased.torque(dpsi, np.zeros(2), np.zeros(2), 11.0, np.asarray(y))
+    tp = plain.torque(dpsi, np.zeros(2), np.zeros(2), 11.0, np.asarray(y))
+    np.testing.assert_array_equal(tb, tp)
+    with pytest.raises(ValueError, match=r"FlangeLock.bias_Nm must be in \[-15000, 15000\]"):
+        FlangeLock(bias_Nm=2e4)
+    with pytest.raises(ValueError, match="bias_Nm is a torque: torque mode only"):
+        FeedbackController("stiffness", lock=FlangeLock(bias_Nm=1000.0))
+
+
+def test_flange_lock_with_an_attack_angle_test_locks_only_a_pair_that_wears_its_flange():
+    """FlangeLock.alpha_min_rad: both pairs at the left flange for the hold, pair I with estimated
+    attack angles of 8 mrad, pair II of 1 mrad (on its tread near the flange): only pair I locks,
+    once the first-order mean over hold_s has risen past 5 mrad."""
+    from agents.feedback import LOCKED, RADIAL
+
+    law = _law(factor=1.0, bias_Nm=4000.0, alpha_min_rad=0.005)
+    y = np.full((2, 2), 0.006)
+    alpha = np.array([[0.008, -0.008], [0.001, 0.001]])
+    for _ in range(200):
+        law.torque(DPSI, CURVE, np.zeros(2), 11.0, y, alpha)
+    assert law.state.tolist() == [LOCKED, RADIAL]
+    with pytest.raises(ValueError, match="alpha_min_rad > 0 needs alpha_pair"):
+        _law(alpha_min_rad=0.005).torque(DPSI, CURVE, np.zeros(2), 11.0, y)
+
+
 def test_flange_lock_rejects_values_out_of_range_and_needs_the_displacements():
     from agents.feedback import FlangeLock
 

@@ -1,0 +1,126 @@
+#!/usr/bin/env python
+"""A constant torque on a pair that runs at one flange: the sensor-only rule that
+``coupling_reach.py``'s hindsight search points at (an experiment, not a registered controller).
+
+``feedback_flange_passive`` (the radial PI; the eq.-(7) spring alone while both wheelsets of a
+pair have run beyond 4.5 mm on one side for 1 s at <= 50 km/h, agents.feedback.FlangeLock)
+plus, while the pair is so locked, an actuator torque ``bias`` x the lock's side (+1: the left
+flange) over the spring (``FlangeLock(factor=1, bias_Nm=bias)``). From the lateral displacement
+sensors and the speed only. On the curves of a suite (tangents skipped: the lock acts on curves
+only) this runs coupled_eq7, feedback_flange_passive and one bias per ``--bias-kNm`` value and
+prints per controller the total IRW wear against eq. (7) and the scenarios lost to eq. (7) by
+the benchmark's rule (``TARGET_RULES``). ``--alpha-min-mrad A``: the lock also needs the pair's
+mean |attack angle| estimated from the frames' yaw sensors at least A (section 12's test,
+``FlangeLock.alpha_min_rad``). ``--json PATH`` writes every run's totals (existing
+file only with ``--force``).
+
+    python scripts/flange_bias_study.py [--suite envelope] [--bias-kNm=10,-10] [--alpha-min-mrad 0]
+                                        [--workers 2] [--json PATH] [--force]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+BASE = ("coupled_eq7", "feedback_flange_passive")
+
+
+def label(bias_Nm: float, alpha_min_rad: float = 0.0) -> str:
+    return f"flange_bias{bias_Nm / 1e3:+g}kNm" + (f"_alpha{alpha_min_rad * 1e3:g}mrad" if alpha_min_rad else "")
+
+
+def controller(bias_Nm: float, alpha_min_rad: float = 0.0):
+    from agents.feedback import FeedbackController, FlangeLock
+
+    return FeedbackController(lock=FlangeLock(factor=1.0, bias_Nm=bias_Nm, alpha_min_rad=alpha_min_rad),
+                              name=label(bias_Nm, alpha_min_rad))
+
+
+def _run(job):
+    from agents.evaluate import evaluate_one
+    from irw_gym.physics.scenario import Scenario
+
+    fields, ctrl = job
+    r = evaluate_one(Scenario.from_dict(fields), ctrl if isinstance(ctrl, str) else controller(*ctrl), record=False)
+    return {k: r[k] for k in ("scenario", "controller", "vehicle", "scenario_fields", "totals", "steps")}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--suite", default="envelope", help="an evaluation suite (name or YAML file)")
+    ap.add_argument("--bias-kNm", dest="bias", default="10,-10",
+                    help="comma-separated torques [kN m], each in [-15, 15] and not 0")
+    ap.add_argument("--alpha-min-mrad", dest="alpha_min", type=float, default=0.0,
+                    help="the lock also needs the pair's estimated mean |attack angle| >= this [mrad], [0, 50] "
+                         "(0: no attack-angle test)")
+    ap.add_argument("--workers", type=int, default=2, help="processes, [1, 64] (1: in this process)")
+    ap.add_argument("--json", default=None, help="write every run's totals here")
+    ap.add_argument("--force", action="store_true", help="overwrite an existing --json")
+    args = ap.parse_args(argv)
+    try:
+        biases = [float(x) * 1e3 for x in args.bias.split(",")]
+    except ValueError:
+        ap.error(f"--bias-kNm must be comma-separated numbers, got {args.bias!r}")
+    if not biases or any(not (-15e3 <= b <= 15e3) or b == 0.0 for b in biases):
+        ap.error(f"--bias-kNm: each value in [-15, 15] kN m and not 0, got {args.bias!r}")
+    if not (0.0 <= args.alpha_min <= 50.0):
+        ap.error(f"--alpha-min-mrad must be in [0, 50], got {args.alpha_min}")
+    alpha = args.alpha_min * 1e-3
+    if not (1 <= args.workers <= 64):
+        ap.error(f"--workers must be in [1, 64], got {args.workers}")
+    from agents.evaluate import TARGET_RULES, UsageError, load_suite, lost_scenarios, target_losses
+    from irw_gym.cli.outputs import OutputError, atomic_path, check_output_file
+
+    try:
+        if args.json:
+            check_output_file(args.json, args.force, "--json")
+        suite = load_suite(args.suite)
+    except (OutputError, UsageError) as exc:
+        print(f"flange_bias_study: error: {exc}", file=sys.stderr)
+        return 2
+    curves = [s for s in suite["scenarios"] if s.track != "tangent"]
+    if not curves:
+        print(f"flange_bias_study: error: no curve in the suite {args.suite!r}", file=sys.stderr)
+        return 2
+    ctrls = [*BASE, *((b, alpha) for b in biases)]
+    jobs = [(s.to_dict() | {"name": s.name}, c) for c in ctrls for s in curves]
+    print(f"{len(curves)} curves of {suite['name']} x {len(ctrls)} controllers = {len(jobs)} runs on "
+          f"{args.workers} workers", flush=True)
+    t0, runs = time.perf_counter(), []
+    pool = ProcessPoolExecutor(args.workers) if args.workers > 1 else None
+    for i, r in enumerate(pool.map(_run, jobs) if pool else map(_run, jobs), 1):
+        runs.append(r)
+        if i % 10 == 0 or i == len(jobs):
+            print(f"  {i}/{len(jobs)} runs, {time.perf_counter() - t0:.0f} s", flush=True)
+    if pool:
+        pool.shutdown()
+    losses = target_losses(runs)
+    wear = {}
+    for r in runs:
+        wear.setdefault(r["controller"], 0.0)
+        wear[r["controller"]] += r["totals"]["wear_number_total_N"] or 0.0
+    ref = wear["coupled_eq7"]
+    print(f"\n{len(jobs)} runs in {time.perf_counter() - t0:.0f} s wall\n")
+    print("| controller | total IRW wear [N] | x eq. 7 | curves lost (" + " / ".join(TARGET_RULES) + ") | lost |")
+    print("|---|---|---|---|---|")
+    for c in [*BASE, *(label(b, alpha) for b in biases)]:
+        if c == "coupled_eq7":
+            print(f"| {c} | {ref:.0f} | 1.000 | - | - |")
+            continue
+        lc = losses[c]
+        lost = lost_scenarios(lc)
+        print(f"| {c} | {wear[c]:.0f} | {wear[c] / ref:.3f} | {len(lost)} ("
+              + " / ".join(str(len(lc[k])) for k in TARGET_RULES) + f") | {', '.join(lost) or '-'} |")
+    if args.json:
+        with atomic_path(args.json) as tmp:
+            tmp.write_text(json.dumps({"suite": args.suite, "biases_Nm": biases, "alpha_min_rad": alpha, "runs": runs},
+                                      indent=1))
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
