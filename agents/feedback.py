@@ -133,6 +133,13 @@ class FlangeLock:
 
 RADIAL, LOCKED, BLOCKED = 0, 1, 2  # FlangeLock states per pair
 
+
+def pair_alpha_mean(mean: np.ndarray, alpha_pair, dt_s: float, tau_s: float) -> np.ndarray:
+    """One step of dt_s of the first-order mean (time constant tau_s [s]) of each pair's mean
+    |attack angle| [rad]; ``alpha_pair``: the estimated attack angles (pairs, 2) [rad]."""
+    a = np.mean(np.abs(np.asarray(alpha_pair, dtype=float)), axis=1)
+    return mean + min(1.0, dt_s / max(tau_s, dt_s)) * (a - mean)
+
 #: The lock of the setpoint residual's gate ``residual_flange_lock`` (agents.controllers.ResidualGate):
 #: FlangeLock's thresholds at every speed of the envelope (5-70 km/h; 20 m/s = 72 km/h); its
 #: factor is not used (the gate only reads the state).
@@ -168,8 +175,7 @@ class FlangeLockState:
         if L.alpha_min_rad > 0.0:
             if alpha_pair is None:
                 raise ValueError("a FlangeLock with alpha_min_rad > 0 needs alpha_pair, the attack angles (pairs, 2) [rad]")
-            a = np.mean(np.abs(np.asarray(alpha_pair, dtype=float)), axis=1)
-            self.alpha_mean += min(1.0, dt / max(L.hold_s, dt)) * (a - self.alpha_mean)
+            self.alpha_mean = pair_alpha_mean(self.alpha_mean, alpha_pair, dt, L.hold_s)
             same = same & (self.alpha_mean >= L.alpha_min_rad)
         radial = self.state == RADIAL
         self.timer = np.where(radial & same, self.timer + dt, 0.0)  # the hold
@@ -271,8 +277,7 @@ class SetpointProbeState:
         ``speed`` [m/s]."""
         P, dt = self.probe, self.dt
         y = np.asarray(y_pair, dtype=float)
-        a = np.mean(np.abs(np.asarray(alpha_pair, dtype=float)), axis=1)
-        self.alpha_mean += min(1.0, dt / max(P.lock.hold_s, dt)) * (a - self.alpha_mean)
+        self.alpha_mean = pair_alpha_mean(self.alpha_mean, alpha_pair, dt, P.lock.hold_s)
         locked = self.lock.update(y, curve, speed)
         start = (self.phase == IDLE) & locked & (self.alpha_mean >= P.alpha_min_rad)
         self.side = np.where(start, self.lock.side, self.side)
@@ -386,7 +391,8 @@ class FeedbackLaw:
     def torque(self, dpsi, kappa, cant, speed, y_pair=None, alpha_pair=None) -> np.ndarray:
         """Actuator torque [N m] per pair, over the eq.-(7) spring; ``y_pair``: the lateral
         displacement sensors of each pair's two wheelsets (pairs, 2) [m], + left; ``alpha_pair``:
-        their estimated attack angles (pairs, 2) [rad] (needed by a probe only)."""
+        their estimated attack angles (pairs, 2) [rad] (needed by a probe, or a lock with
+        ``alpha_min_rad`` > 0)."""
         f, w, tau_pi = self._pi(dpsi, kappa, cant, speed, y_pair, alpha_pair)
         tau = -(f - 1.0) * self.k7 * dpsi + w * tau_pi
         if self.lock is not None and self.lock.bias_Nm != 0.0:
