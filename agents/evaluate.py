@@ -680,6 +680,21 @@ TARGET_NOTE = ("a loss: wear > 1.05 x eq. 7 + 20 N on a curve, flange share > eq
                "eq. 7 + 0.01, a derailment, restoring distance > 1.05 x eq. 7 on a tangent")
 
 
+def broken_rules(totals: Mapping, ref_totals: Mapping, tangent: bool) -> list[str]:
+    """The rules of :data:`TARGET_RULES` (in its order) that a run's ``totals`` break against the
+    reference run's ``ref_totals`` on one scenario (a rule is skipped where either value is
+    missing; ``restoring`` on tangent track, ``wear`` on curves)."""
+    out = []
+    for k, (key, holds) in TARGET_RULES.items():
+        if (k == "wear" and tangent) or (k == "restoring" and not tangent):
+            continue
+        if totals.get(key) is None or ref_totals.get(key) is None:
+            continue
+        if not holds(totals[key], ref_totals[key]):
+            out.append(k)
+    return out
+
+
 def target_losses(results: list[dict], reference: str = "coupled_eq7") -> dict[str, dict[str, list[str]]]:
     """Per controller and rule of :data:`TARGET_RULES`: the scenarios where the controller
     breaks the rule against ``reference`` (a rule is skipped where either value is missing;
@@ -697,14 +712,8 @@ def target_losses(results: list[dict], reference: str = "coupled_eq7") -> dict[s
         for name, r in rs.items():
             if name not in ref:
                 continue
-            ct, rt = r["totals"], ref[name]["totals"]
-            for k, (key, holds) in TARGET_RULES.items():
-                if (k == "wear" and _is_tangent(r)) or (k == "restoring" and not _is_tangent(r)):
-                    continue
-                if ct.get(key) is None or rt.get(key) is None:
-                    continue
-                if not holds(ct[key], rt[key]):
-                    losses[k].append(name)
+            for k in broken_rules(r["totals"], ref[name]["totals"], _is_tangent(r)):
+                losses[k].append(name)
         out[c] = losses
     return out
 

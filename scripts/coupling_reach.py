@@ -242,7 +242,7 @@ def main(argv=None) -> int:
         print("coupling_reach: error: needs optuna (pip install -e '.[ray]', scripts/setup.sh installs it)",
               file=sys.stderr)
         return 2
-    from agents.evaluate import _is_tangent, lost_scenarios, target_losses
+    from agents.evaluate import _is_tangent, broken_rules
     from irw_gym.cli.outputs import OutputError, atomic_path, check_output_file
 
     for path, flag in ((args.json_out, "--json-out"), (args.figure, "--figure")):
@@ -315,9 +315,7 @@ def main(argv=None) -> int:
         tq = "; ".join(" / ".join(f"{p[f'{k}_{j}'] / 1e3:+.1f}" for k in ("trans", "c0", "c1"))
                        for j in range(n_couplings))
         e = by[n]["coupled_eq7"]["totals"]
-        pseudo = [{"scenario": n, "controller": "coupled_eq7", "totals": e, "scenario_fields": {"track": "curve"}},
-                  {"scenario": n, "controller": "best", "totals": {**e, **b}, "scenario_fields": {"track": "curve"}}]
-        lost = bool(lost_scenarios(target_losses(pseudo)["best"]))
+        lost = bool(broken_rules({**e, **b}, e, tangent=False))
         print(f"| {n} | {eq7[n]:.0f} | {pb[n]:.0f} | {b['wear_number_total_N']:.0f} | "
               f"{b['wear_number_total_N'] / eq7[n]:.3f} | {p['spring']:.2f} | {tq} | "
               f"{b['flange_contact_share']:.2f} ({e['flange_contact_share']:.2f}) | "
@@ -325,10 +323,10 @@ def main(argv=None) -> int:
     sum_pb = sum(pb[n] for n in chosen)
     print(f"\non these {len(chosen)} curves: eq. 7 {acc:.0f} N, passive_best {sum_pb:.0f} N = {sum_pb / acc:.3f} x, "
           f"best searched {tot_best:.0f} N = {tot_best / acc:.3f} x eq. 7")
-    rest = total - acc
-    print(f"with the other {len(names) - len(chosen)} curves at passive_best ({sum(pb[n] for n in names if n not in chosen):.0f} N) "
-          f"or at zero wear: {(tot_best + sum(pb[n] for n in names if n not in chosen)) / total:.3f} / "
-          f"{tot_best / total:.3f} x eq. 7's total (those curves carry {rest:.0f} N)")
+    pb_rest = sum(pb[n] for n in names if n not in chosen)
+    print(f"with the other {len(names) - len(chosen)} curves at passive_best ({pb_rest:.0f} N) "
+          f"or at zero wear: {(tot_best + pb_rest) / total:.3f} / "
+          f"{tot_best / total:.3f} x eq. 7's total (those curves carry {total - acc:.0f} N)")
     if args.json_out:
         with atomic_path(args.json_out) as tmp:
             tmp.write_text(json.dumps({"source": args.json, "share": args.share, "trials": args.trials,

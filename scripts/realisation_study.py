@@ -57,11 +57,9 @@ def _run(job):
 def losses(c: dict, ref: dict) -> list[str]:
     """The rules of the benchmark's per-scenario comparison (agents.evaluate.target_losses, on
     a curve) that the totals ``c`` break against eq. 7's totals ``ref``."""
-    from agents.evaluate import target_losses
+    from agents.evaluate import broken_rules
 
-    runs = [{"controller": name, "scenario": "curve", "totals": t, "scenario_fields": {"track": "curve"}}
-            for name, t in (("controller", c), ("coupled_eq7", ref))]
-    return [rule for rule, lost in target_losses(runs)["controller"].items() if lost]
+    return broken_rules(c, ref, tangent=False)
 
 
 def report(res: dict, curves: list[str], draws: list[int], names: list[str]) -> dict:
