@@ -25,13 +25,16 @@ The scenarios: from an irw-eval results JSON of the envelope suite (the main job
 curves of largest eq.-(7) wear until they carry ``--share`` of eq. (7)'s total. Prints per
 scenario eq. (7), passive_best, the best searched history (and its parameters, flange share,
 (Y/Q)2m, and whether it keeps the benchmark's per-scenario rule against eq. (7)), and the
-totals; ``--json-out`` writes every trial (``--from`` reads it back instead of searching), ``--figure`` the best-so-far against the trials per
-scenario and the best ratios. A search finds a history, not the minimum: the printed best is
+totals; ``--json-out`` writes every trial (``--from`` reads it back instead of searching; ``--resume``
+keeps its searches and runs only the chosen curves it lacks, e.g. a ``--share 1`` run after a
+``--share 0.5`` one), ``--figure`` the best-so-far against the trials per scenario and the best
+ratios. A search finds a history, not the minimum: the printed best is
 an upper estimate of what the coupling reaches, and the curve of the best-so-far shows how
 settled it is. Existing files only with ``--force``.
 
     python scripts/coupling_reach.py results/benchmark/envelope/results.json [--share 0.5]
-        [--trials 40] [--seed 0] [--workers 2] [--json-out PATH | --from PATH] [--figure PNG] [--force]
+        [--trials 40] [--seed 0] [--workers 2] [--json-out PATH] [--from PATH | --resume PATH]
+        [--figure PNG] [--force]
 """
 from __future__ import annotations
 
@@ -187,7 +190,11 @@ def figure(path, out: list[dict], eq7: dict, pb: dict) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (a, b) = plt.subplots(1, 2, figsize=(13, 4.8), gridspec_kw={"width_ratios": [1, 1.4]})
+    if len(out) <= 20:
+        fig, (a, b) = plt.subplots(1, 2, figsize=(13, 4.8), gridspec_kw={"width_ratios": [1, 1.4]})
+    else:  # one curve's bars need about 0.25 in: the bars below the search, over the full width
+        fig, (a, b) = plt.subplots(2, 1, figsize=(max(13.0, 1.5 + 0.25 * len(out)), 9.0),
+                                   gridspec_kw={"height_ratios": [1, 1.2]})
     for s in out:
         n = s["scenario"]
         w = [_objective(r) for r in s["trials"]]
@@ -206,8 +213,8 @@ def figure(path, out: list[dict], eq7: dict, pb: dict) -> None:
     b.axhline(0.5, color="k", ls=":", lw=1, label="0.5 x eq. 7")
     b.set_xticks(x, names, rotation=60, ha="right")
     b.set_ylabel("total IRW wear / eq. 7")
-    b.set_title("curves of largest eq.-(7) wear")
-    b.set_ylim(0, 1.3)
+    b.set_title("curves in order of eq.-(7) wear")
+    b.set_ylim(0, 1.45)
     b.legend(fontsize=8, loc="upper center", ncol=4)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -226,6 +233,9 @@ def main(argv=None) -> int:
     ap.add_argument("--figure", default=None, help="PNG of the search")
     ap.add_argument("--from", dest="from_json", default=None,
                     help="a --json-out of an earlier run: print its table (and --figure) without running")
+    ap.add_argument("--resume", default=None,
+                    help="a --json-out of an earlier run with the same --trials and --seed: keep its searches, "
+                         "search only the chosen curves it lacks (the same seeded searches a rerun would make)")
     ap.add_argument("--force", action="store_true", help="overwrite an existing --json-out or --figure")
     args = ap.parse_args(argv)
     if not (0.0 < args.share <= 1.0):
@@ -236,6 +246,8 @@ def main(argv=None) -> int:
         ap.error(f"--workers must be in [1, 64], got {args.workers}")
     if args.from_json and args.json_out:
         ap.error("--from reads the trials that --json-out would write: give one of them")
+    if args.from_json and args.resume:
+        ap.error("--from prints a saved search, --resume continues one: give one of them")
     try:
         import optuna  # noqa: F401
     except ImportError:
@@ -285,27 +297,47 @@ def main(argv=None) -> int:
             for n in chosen]
     print(f"{len(chosen)} curves carrying {acc:.0f} N = {acc / total:.1%} of eq. 7's {total:.0f} N on "
           f"{len(names)} curves", flush=True)
+    saved = None
+    for path, flag in ((args.from_json, "--from"), (args.resume, "--resume")):
+        if path:
+            try:
+                saved = json.loads(open(path).read())
+                done = {s["scenario"]: s for s in saved["searches"]}
+            except (OSError, ValueError, KeyError, TypeError) as exc:
+                print(f"coupling_reach: error: {flag}: cannot read a --json-out of this script from {path}: {exc}",
+                      file=sys.stderr)
+                return 2
+            extra = sorted(set(done) - set(chosen))
+            if extra:
+                print(f"coupling_reach: error: {flag}: {path} searched {extra}, which this --share does not choose "
+                      f"({chosen})", file=sys.stderr)
+                return 2
     if args.from_json:
-        try:
-            saved = json.loads(open(args.from_json).read())
-            out = saved["searches"]
-        except (OSError, ValueError, KeyError) as exc:
-            print(f"coupling_reach: error: cannot read a --json-out of this script from {args.from_json}: {exc}",
-                  file=sys.stderr)
-            return 2
-        if [s["scenario"] for s in out] != chosen:
-            print(f"coupling_reach: error: {args.from_json} searched {[s['scenario'] for s in out]}, "
+        if set(done) != set(chosen):
+            print(f"coupling_reach: error: --from: {args.from_json} searched {sorted(done)}, "
                   f"this --share chooses {chosen}", file=sys.stderr)
             return 2
+        out = [done[n] for n in chosen]
         print(f"the searches of {args.from_json}: {saved['trials']} trials each, seed {saved['seed']}")
     else:
-        print(f"{args.trials} trials each = {len(chosen) * args.trials} runs on {args.workers} workers", flush=True)
-        out = run_searches(jobs, args.workers, chosen, by)
+        if args.resume:
+            if (saved.get("trials"), saved.get("seed")) != (args.trials, args.seed):
+                print(f"coupling_reach: error: --resume: {args.resume} has --trials {saved.get('trials')} --seed "
+                      f"{saved.get('seed')}, this run --trials {args.trials} --seed {args.seed}", file=sys.stderr)
+                return 2
+            print(f"the searches of {args.resume} on {len(done)} of the curves", flush=True)
+        else:
+            done = {}
+        todo = [j for j in jobs if j[0] not in done]
+        print(f"{args.trials} trials each = {len(todo) * args.trials} runs on {args.workers} workers", flush=True)
+        new = {s["scenario"]: s for s in run_searches(todo, args.workers, [j[0] for j in todo], by)} if todo else {}
+        out = [done.get(n) or new[n] for n in chosen]
     print()
     print("| scenario | eq. 7 [N] | passive_best [N] | best searched [N] | x eq. 7 | spring / eq. 7 | "
-          "trans / c0 / c1 [kN m], per coupling | flange share (eq. 7) | (Y/Q)2m (eq. 7) | keeps the rule |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    tot_best = 0.0
+          "trans / c0 / c1 [kN m], per coupling | flange share (eq. 7) | (Y/Q)2m (eq. 7) | keeps the rule | "
+          "best keeping the rule [N] |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    tot_best = tot_kept = 0.0
     for s in out:
         n = s["scenario"]
         ok = [r for r in s["trials"] if not _failed(r)]
@@ -316,17 +348,38 @@ def main(argv=None) -> int:
                        for j in range(n_couplings))
         e = by[n]["coupled_eq7"]["totals"]
         lost = bool(broken_rules({**e, **b}, e, tangent=False))
+        # the best trial that keeps the benchmark's per-scenario rule against eq. (7) (eq. 7's own does)
+        kept = min((r["wear_number_total_N"] for r in ok if not broken_rules({**e, **r}, e, tangent=False)),
+                   default=eq7[n])
+        tot_kept += kept
         print(f"| {n} | {eq7[n]:.0f} | {pb[n]:.0f} | {b['wear_number_total_N']:.0f} | "
               f"{b['wear_number_total_N'] / eq7[n]:.3f} | {p['spring']:.2f} | {tq} | "
               f"{b['flange_contact_share']:.2f} ({e['flange_contact_share']:.2f}) | "
-              f"{b['max_Y_over_Q_2m']:.3f} ({e['max_Y_over_Q_2m']:.3f}) | {'no' if lost else 'yes'} |")
+              f"{b['max_Y_over_Q_2m']:.3f} ({e['max_Y_over_Q_2m']:.3f}) | {'no' if lost else 'yes'} | {kept:.0f} |")
     sum_pb = sum(pb[n] for n in chosen)
     print(f"\non these {len(chosen)} curves: eq. 7 {acc:.0f} N, passive_best {sum_pb:.0f} N = {sum_pb / acc:.3f} x, "
-          f"best searched {tot_best:.0f} N = {tot_best / acc:.3f} x eq. 7")
+          f"best searched {tot_best:.0f} N = {tot_best / acc:.3f} x eq. 7, keeping the rule {tot_kept:.0f} N = "
+          f"{tot_kept / acc:.3f} x")
+    const = {}  # the given constant-torque trials: eq. 7's spring and T [N m] on every coupling's curve
+    for s in out:
+        for r in s["trials"]:
+            T = {r["params"][k] for k in param_names(n_couplings)[1:]}
+            if r["params"]["spring"] == 1.0 and len(T) == 1 and T != {0.0}:
+                const.setdefault(T.pop(), {})[s["scenario"]] = r
+    if len(const) == 2 and all(len(v) == len(out) for v in const.values()):
+        (lo, rlo), (hi, rhi) = sorted(const.items())
+        w = {T: {n: _objective(r) for n, r in rs.items()} for T, rs in const.items()}
+        lost = {T: sum(bool(broken_rules({**by[n]["coupled_eq7"]["totals"], **r}, by[n]["coupled_eq7"]["totals"],
+                                         tangent=False)) for n, r in rs.items()) for T, rs in const.items()}
+        better = sum(min(w[lo][n], w[hi][n]) for n in w[lo])
+        print(f"the given constant torques on each of these curves: {lo / 1e3:+g} kN m {sum(w[lo].values()) / acc:.3f} x "
+              f"({lost[lo]} lost), {hi / 1e3:+g} kN m {sum(w[hi].values()) / acc:.3f} x ({lost[hi]} lost), "
+              f"the better sign per curve {better / acc:.3f} x eq. 7")
     pb_rest = sum(pb[n] for n in names if n not in chosen)
-    print(f"with the other {len(names) - len(chosen)} curves at passive_best ({pb_rest:.0f} N) "
-          f"or at zero wear: {(tot_best + pb_rest) / total:.3f} / "
-          f"{tot_best / total:.3f} x eq. 7's total (those curves carry {total - acc:.0f} N)")
+    if len(chosen) < len(names):
+        print(f"with the other {len(names) - len(chosen)} curves at passive_best ({pb_rest:.0f} N) "
+              f"or at zero wear: {(tot_best + pb_rest) / total:.3f} / "
+              f"{tot_best / total:.3f} x eq. 7's total (those curves carry {total - acc:.0f} N)")
     if args.json_out:
         with atomic_path(args.json_out) as tmp:
             tmp.write_text(json.dumps({"source": args.json, "share": args.share, "trials": args.trials,

@@ -84,12 +84,44 @@ def test_the_given_trials_are_eq7_and_passive_best_and_the_cli_writes_and_refuse
     # --from prints the saved searches' table without running
     assert cr.main([str(src), "--from", str(out)]) == 0
     assert f"| knife | {w[0]:.0f} | {w[1]:.0f} | {best:.0f} |" in capsys.readouterr().out
+    # the last column is the best trial that keeps the per-scenario rule against eq. (7): a saved search
+    # whose best trial runs at the flange for 50 % more of the time than eq. (7) (a loss) gives the next one
+    e = eq7["totals"]
+    fake = [{"params": trials[0]["params"], **{k: e[k] for k in trials[0] if k != "params"}}]
+    fake.append(dict(fake[0], wear_number_total_N=0.5 * w[0], flange_contact_share=e["flange_contact_share"] + 0.5))
+    fake.append(dict(fake[0], wear_number_total_N=0.8 * w[0]))
+    saved = tmp_path / "fake.json"
+    saved.write_text(json.dumps({"trials": 3, "seed": 0, "searches": [{"scenario": "knife", "trials": fake}]}))
+    assert cr.main([str(src), "--from", str(saved)]) == 0
+    row = next(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("| knife |"))
+    assert row.startswith(f"| knife | {w[0]:.0f} | {w[1]:.0f} | {0.5 * w[0]:.0f} |")
+    assert row.endswith(f"| no | {0.8 * w[0]:.0f} |")
     # an existing output is refused without --force, and left as it was
     before = out.read_text()
     assert cr.main([str(src), "--trials", "1", "--workers", "1", "--json-out", str(out)]) == 2
     assert "exists; use --force" in capsys.readouterr().err and out.read_text() == before
+    # --resume keeps the saved searches and runs only the curves they lack: a second curve "knife2" (the
+    # same scenario, half the wear in the source, so --share 0.5 chooses only "knife"); its fresh seeded
+    # search repeats knife's trials bit for bit, and knife's saved search is kept as it was
+    twin = [json.loads(json.dumps(r)) | {"scenario": "knife2"} for r in (eq7, soft)]
+    twin[0]["totals"]["wear_number_total_N"] *= 0.5
+    src.write_text(json.dumps({"results": [eq7, soft, *twin, tangent]}))
+    out2 = tmp_path / "reach2.json"
+    assert cr.main([str(src), "--share", "1", "--trials", "2", "--workers", "1", "--resume", str(out)]) == 2
+    assert "has --trials 3 --seed 0, this run --trials 2 --seed 0" in capsys.readouterr().err
+    assert cr.main([str(src), "--share", "1", "--trials", "3", "--workers", "1", "--resume", str(out),
+                    "--json-out", str(out2)]) == 0
+    text = capsys.readouterr().out
+    assert "= 3 runs on 1 workers" in text  # knife2 only
+    both = {s["scenario"]: s["trials"] for s in json.loads(out2.read_text())["searches"]}
+    assert both["knife"] == trials and both["knife2"] == trials
+    assert f"| knife2 | {w[0] / 2:.0f} | {w[1]:.0f} | {best:.0f} |" in text
+    # a saved search of a curve this --share does not choose is refused
+    assert cr.main([str(src), "--share", "0.5", "--trials", "3", "--workers", "1", "--resume", str(out2)]) == 2
+    assert "searched ['knife2'], which this --share does not choose" in capsys.readouterr().err
     for bad, msg in ((["--share", "1.5"], "--share must be in (0, 1]"),
-                     (["--from", str(out), "--json-out", str(tmp_path / "x.json")], "give one of them")):
+                     (["--from", str(out), "--json-out", str(tmp_path / "x.json")], "give one of them"),
+                     (["--from", str(out), "--resume", str(out)], "give one of them")):
         with pytest.raises(SystemExit):
             cr.main([str(src), *bad])
         assert msg in capsys.readouterr().err
