@@ -367,13 +367,13 @@ def main(argv=None) -> int:
             if r["params"]["spring"] == 1.0 and len(T) == 1 and T != {0.0}:
                 const.setdefault(T.pop(), {})[s["scenario"]] = r
     if len(const) == 2 and all(len(v) == len(out) for v in const.values()):
-        (lo, rlo), (hi, rhi) = sorted(const.items())
+        lo, hi = sorted(const)
         w = {T: {n: _objective(r) for n, r in rs.items()} for T, rs in const.items()}
-        lost = {T: sum(bool(broken_rules({**by[n]["coupled_eq7"]["totals"], **r}, by[n]["coupled_eq7"]["totals"],
-                                         tangent=False)) for n, r in rs.items()) for T, rs in const.items()}
+        n_lost = {T: sum(bool(broken_rules({**by[n]["coupled_eq7"]["totals"], **r}, by[n]["coupled_eq7"]["totals"],
+                                           tangent=False)) for n, r in rs.items()) for T, rs in const.items()}
         better = sum(min(w[lo][n], w[hi][n]) for n in w[lo])
         print(f"the given constant torques on each of these curves: {lo / 1e3:+g} kN m {sum(w[lo].values()) / acc:.3f} x "
-              f"({lost[lo]} lost), {hi / 1e3:+g} kN m {sum(w[hi].values()) / acc:.3f} x ({lost[hi]} lost), "
+              f"({n_lost[lo]} lost), {hi / 1e3:+g} kN m {sum(w[hi].values()) / acc:.3f} x ({n_lost[hi]} lost), "
               f"the better sign per curve {better / acc:.3f} x eq. 7")
     pb_rest = sum(pb[n] for n in names if n not in chosen)
     if len(chosen) < len(names):

@@ -8,7 +8,7 @@ itself), beside ``coupled_eq7`` and ``passive_best``. Printed: the total IRW wea
 delta and the curves it loses to eq. (7) by the benchmark's per-scenario rule
 (agents.evaluate.TARGET_RULES), the sum over the scenarios of the best delta per scenario
 (chosen with hindsight, as passive_best chooses its stiffness), and how that compares with
-eq. 7 and passive_best. If
+eq. 7 and passive_best, after a table of every curve's wear per controller. If
 even the hindsight-best setpoint stays well above passive_best, the gain passive_best finds is
 not a differential setpoint that a controller would only have to identify online.
 
@@ -68,6 +68,10 @@ def main(argv=None) -> int:
     lost = target_losses(results)  # per controller and rule, the curves lost to eq. 7
     eq7, pb, fb = wear[:, 0], wear[:, 1], wear[:, 2:]
     total = eq7.sum()
+    print("\n| scenario | eq. 7 [N] | passive_best [N] | " + " | ".join(f"{d:+g} mrad [N]" for d in offsets) + " |")
+    print("|---" * (3 + len(offsets)) + "|")
+    for i, s in enumerate(curves):
+        print(f"| {s.name} | " + " | ".join(f"{w:.0f}" for w in wear[i]) + " |")
     print(f"\ntotal IRW wear on the {len(curves)} curves [N] (x eq. 7):")
     print(f"  coupled_eq7   {total:9.0f} (1.000)")
     names = [results[i]["controller"] for i in range(len(what))]
