@@ -297,37 +297,36 @@ def main(argv=None) -> int:
             for n in chosen]
     print(f"{len(chosen)} curves carrying {acc:.0f} N = {acc / total:.1%} of eq. 7's {total:.0f} N on "
           f"{len(names)} curves", flush=True)
-    saved = None
-    for path, flag in ((args.from_json, "--from"), (args.resume, "--resume")):
-        if path:
-            try:
-                saved = json.loads(open(path).read())
-                done = {s["scenario"]: s for s in saved["searches"]}
-            except (OSError, ValueError, KeyError, TypeError) as exc:
-                print(f"coupling_reach: error: {flag}: cannot read a --json-out of this script from {path}: {exc}",
-                      file=sys.stderr)
-                return 2
-            extra = sorted(set(done) - set(chosen))
-            if extra:
-                print(f"coupling_reach: error: {flag}: {path} searched {extra}, which this --share does not choose "
-                      f"({chosen})", file=sys.stderr)
-                return 2
+    path = args.from_json or args.resume  # a saved search (--from and --resume exclude each other)
+    flag = "--from" if args.from_json else "--resume"
+    saved, done = {}, {}
+    if path:
+        try:
+            saved = json.loads(open(path).read())
+            done = {s["scenario"]: s for s in saved["searches"]}
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            print(f"coupling_reach: error: {flag}: cannot read a --json-out of this script from {path}: {exc}",
+                  file=sys.stderr)
+            return 2
+        extra = sorted(set(done) - set(chosen))
+        if extra:
+            print(f"coupling_reach: error: {flag}: {path} searched {extra}, which this --share does not choose "
+                  f"({chosen})", file=sys.stderr)
+            return 2
     if args.from_json:
         if set(done) != set(chosen):
-            print(f"coupling_reach: error: --from: {args.from_json} searched {sorted(done)}, "
+            print(f"coupling_reach: error: --from: {path} searched {sorted(done)}, "
                   f"this --share chooses {chosen}", file=sys.stderr)
             return 2
         out = [done[n] for n in chosen]
-        print(f"the searches of {args.from_json}: {saved['trials']} trials each, seed {saved['seed']}")
+        print(f"the searches of {path}: {saved['trials']} trials each, seed {saved['seed']}")
     else:
         if args.resume:
             if (saved.get("trials"), saved.get("seed")) != (args.trials, args.seed):
-                print(f"coupling_reach: error: --resume: {args.resume} has --trials {saved.get('trials')} --seed "
+                print(f"coupling_reach: error: --resume: {path} has --trials {saved.get('trials')} --seed "
                       f"{saved.get('seed')}, this run --trials {args.trials} --seed {args.seed}", file=sys.stderr)
                 return 2
-            print(f"the searches of {args.resume} on {len(done)} of the curves", flush=True)
-        else:
-            done = {}
+            print(f"the searches of {path} on {len(done)} of the curves", flush=True)
         todo = [j for j in jobs if j[0] not in done]
         print(f"{args.trials} trials each = {len(todo) * args.trials} runs on {args.workers} workers", flush=True)
         new = {s["scenario"]: s for s in run_searches(todo, args.workers, [j[0] for j in todo], by)} if todo else {}
