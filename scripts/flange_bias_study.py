@@ -11,11 +11,14 @@ only) this runs coupled_eq7, feedback_flange_passive and one bias per ``--bias-k
 prints per controller the total IRW wear against eq. (7) and the scenarios lost to eq. (7) by
 the benchmark's rule (``TARGET_RULES``). ``--alpha-min-mrad A``: the lock also needs the pair's
 mean |attack angle| estimated from the frames' yaw sensors at least A (section 12's test,
-``FlangeLock.alpha_min_rad``). ``--json PATH`` writes every run's totals (existing
-file only with ``--force``).
+``FlangeLock.alpha_min_rad``). Two more rows choose with hindsight per curve: the better of
+the biases (the rule with its sign known in advance), and the best of feedback_flange_passive
+and the biases (knowing also where to apply none): what the rule reaches with a perfect sign
+oracle. ``--json PATH`` writes every run's totals (existing file only with ``--force``);
+``--from PATH`` prints the table of such a file again instead of running.
 
     python scripts/flange_bias_study.py [--suite envelope] [--bias-kNm=10,-10] [--alpha-min-mrad 0]
-                                        [--workers 2] [--json PATH] [--force]
+                                        [--workers 2] [--json PATH] [--force] | --from PATH
 """
 from __future__ import annotations
 
@@ -24,8 +27,11 @@ import json
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
 BASE = ("coupled_eq7", "feedback_flange_passive")
+HINDSIGHT_ANY = "hindsight: feedback_flange_passive or a bias"  # per curve the least wear (not deployable)
+HINDSIGHT_SIGN = "hindsight: the better bias"
 
 
 def label(bias_Nm: float, alpha_min_rad: float = 0.0) -> str:
@@ -48,6 +54,44 @@ def _run(job):
     return {k: r[k] for k in ("scenario", "controller", "vehicle", "scenario_fields", "totals", "steps")}
 
 
+def hindsight_runs(runs: list[dict], biases: list[float], alpha_min_rad: float) -> list[dict]:
+    """Per curve, the run of least wear among the biases (``HINDSIGHT_SIGN``, with two or more
+    biases) and among feedback_flange_passive and the biases (``HINDSIGHT_ANY``), each a copy
+    of the chosen run under that controller name."""
+    by: dict[str, dict[str, dict]] = {}
+    for r in runs:
+        by.setdefault(r["scenario"], {})[r["controller"]] = r
+    bias_names = [label(b, alpha_min_rad) for b in biases]
+    rows = [(HINDSIGHT_ANY, [BASE[1], *bias_names])] + ([(HINDSIGHT_SIGN, bias_names)] if len(biases) > 1 else [])
+    out = []
+    for name, among in rows:
+        for rs in by.values():
+            best = min((rs[c] for c in among), key=lambda r: r["totals"]["wear_number_total_N"] or 0.0)
+            out.append(best | {"controller": name})
+    return out
+
+
+def report(runs: list[dict], biases: list[float], alpha_min_rad: float) -> None:
+    """The table: per controller (and the hindsight rows), total IRW wear against eq. (7) and the
+    curves lost by the benchmark's rule."""
+    from agents.evaluate import TARGET_RULES, lost_scenarios, target_losses
+
+    hind = hindsight_runs(runs, biases, alpha_min_rad)
+    losses = target_losses(runs + hind)
+    wear: dict[str, float] = {}
+    for r in runs + hind:
+        wear[r["controller"]] = wear.get(r["controller"], 0.0) + (r["totals"]["wear_number_total_N"] or 0.0)
+    ref = wear["coupled_eq7"]
+    print("| controller | total IRW wear [N] | x eq. 7 | curves lost (" + " / ".join(TARGET_RULES) + ") | lost |")
+    print("|---|---|---|---|---|")
+    print(f"| coupled_eq7 | {ref:.0f} | 1.000 | - | - |")
+    for c in [BASE[1], *(label(b, alpha_min_rad) for b in biases), *dict.fromkeys(r["controller"] for r in hind)]:
+        lc = losses[c]
+        lost = lost_scenarios(lc)
+        print(f"| {c} | {wear[c]:.0f} | {wear[c] / ref:.3f} | {len(lost)} ("
+              + " / ".join(str(len(lc[k])) for k in TARGET_RULES) + f") | {', '.join(lost) or '-'} |")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--suite", default="envelope", help="an evaluation suite (name or YAML file)")
@@ -59,7 +103,23 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=2, help="processes, [1, 64] (1: in this process)")
     ap.add_argument("--json", default=None, help="write every run's totals here")
     ap.add_argument("--force", action="store_true", help="overwrite an existing --json")
+    ap.add_argument("--from", dest="from_json", default=None,
+                    help="print the table of a --json file of this script again instead of running")
     args = ap.parse_args(argv)
+    if args.from_json:
+        if args.json:
+            ap.error("--from reads a saved study: give --from or --json, not both")
+        try:
+            saved = json.loads(Path(args.from_json).read_text())
+            runs, biases = saved["runs"], [float(b) for b in saved["biases_Nm"]]
+            alpha = float(saved.get("alpha_min_rad", 0.0))  # files written before --alpha-min-mrad: none
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            print(f"flange_bias_study: error: --from {args.from_json!r} is not a saved study of this script: {exc}",
+                  file=sys.stderr)
+            return 2
+        print(f"{len(runs)} runs of {saved.get('suite')!r} from {args.from_json}\n")
+        report(runs, biases, alpha)
+        return 0
     try:
         biases = [float(x) * 1e3 for x in args.bias.split(",")]
     except ValueError:
@@ -71,7 +131,7 @@ def main(argv=None) -> int:
     alpha = args.alpha_min * 1e-3
     if not (1 <= args.workers <= 64):
         ap.error(f"--workers must be in [1, 64], got {args.workers}")
-    from agents.evaluate import TARGET_RULES, UsageError, load_suite, lost_scenarios, target_losses
+    from agents.evaluate import UsageError, load_suite
     from irw_gym.cli.outputs import OutputError, atomic_path, check_output_file
 
     try:
@@ -97,23 +157,8 @@ def main(argv=None) -> int:
             print(f"  {i}/{len(jobs)} runs, {time.perf_counter() - t0:.0f} s", flush=True)
     if pool:
         pool.shutdown()
-    losses = target_losses(runs)
-    wear = {}
-    for r in runs:
-        wear.setdefault(r["controller"], 0.0)
-        wear[r["controller"]] += r["totals"]["wear_number_total_N"] or 0.0
-    ref = wear["coupled_eq7"]
     print(f"\n{len(jobs)} runs in {time.perf_counter() - t0:.0f} s wall\n")
-    print("| controller | total IRW wear [N] | x eq. 7 | curves lost (" + " / ".join(TARGET_RULES) + ") | lost |")
-    print("|---|---|---|---|---|")
-    for c in [*BASE, *(label(b, alpha) for b in biases)]:
-        if c == "coupled_eq7":
-            print(f"| {c} | {ref:.0f} | 1.000 | - | - |")
-            continue
-        lc = losses[c]
-        lost = lost_scenarios(lc)
-        print(f"| {c} | {wear[c]:.0f} | {wear[c] / ref:.3f} | {len(lost)} ("
-              + " / ".join(str(len(lc[k])) for k in TARGET_RULES) + f") | {', '.join(lost) or '-'} |")
+    report(runs, biases, alpha)
     if args.json:
         with atomic_path(args.json) as tmp:
             tmp.write_text(json.dumps({"suite": args.suite, "biases_Nm": biases, "alpha_min_rad": alpha, "runs": runs},
