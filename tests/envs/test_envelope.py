@@ -3,6 +3,8 @@ space-filling evaluation suite drawn from the same envelope."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import yaml
@@ -113,3 +115,19 @@ def test_a_second_draw_without_corners_is_another_suite_of_the_same_envelope(tmp
     assert all(SUITE_SEEDS[0] <= s.seed < SUITE_SEEDS[1] for s in scenarios if s.irregularity != "none")
     assert "--no-corners" in out.read_text().splitlines()[1]
     assert mk.main(["--n", "6", "--seed", "32", "--no-corners", "--out", str(out)]) == 2
+
+
+def test_the_documented_heavy_curves_of_the_second_draw_are_copied_unchanged(tmp_path):
+    """docs/data/envelope_s31_heavy.yaml (docs/control.md section 13's hindsight search on the
+    README's second draw) holds curves of make_envelope_suite.py --n 44 --seed 31 --no-corners as
+    that writes them: a hand edit or a changed design would make its numbers another draw's."""
+    from agents.evaluate import load_suite
+    from tests.agents.conftest import load_script
+
+    out = tmp_path / "s31.yaml"
+    assert load_script("make_envelope_suite").main(["--n", "44", "--seed", "31", "--no-corners", "--out", str(out)]) == 0
+    draw = {s.name: s.to_dict() for s in load_suite(str(out))["scenarios"]}
+    heavy = load_suite(str(Path(__file__).resolve().parents[2] / "docs" / "data" / "envelope_s31_heavy.yaml"))
+    assert len(heavy["scenarios"]) == 20
+    for s in heavy["scenarios"]:
+        assert s.track != "tangent" and s.to_dict() == draw[s.name], s.name
