@@ -336,6 +336,11 @@ def main(argv=None) -> int:
           "trans / c0 / c1 [kN m], per coupling | flange share (eq. 7) | (Y/Q)2m (eq. 7) | keeps the rule | "
           "best keeping the rule [N] |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
+    def breaks(n: str, r: dict) -> bool:
+        """A trial breaks the benchmark's per-scenario rule against eq. (7)'s run of curve n."""
+        e = by[n]["coupled_eq7"]["totals"]
+        return bool(broken_rules({**e, **r}, e, tangent=False))
+
     tot_best = tot_kept = 0.0
     for s in out:
         n = s["scenario"]
@@ -346,10 +351,9 @@ def main(argv=None) -> int:
         tq = "; ".join(" / ".join(f"{p[f'{k}_{j}'] / 1e3:+.1f}" for k in ("trans", "c0", "c1"))
                        for j in range(n_couplings))
         e = by[n]["coupled_eq7"]["totals"]
-        lost = bool(broken_rules({**e, **b}, e, tangent=False))
+        lost = breaks(n, b)
         # the best trial that keeps the benchmark's per-scenario rule against eq. (7) (eq. 7's own does)
-        kept = min((r["wear_number_total_N"] for r in ok if not broken_rules({**e, **r}, e, tangent=False)),
-                   default=eq7[n])
+        kept = min((r["wear_number_total_N"] for r in ok if not breaks(n, r)), default=eq7[n])
         tot_kept += kept
         print(f"| {n} | {eq7[n]:.0f} | {pb[n]:.0f} | {b['wear_number_total_N']:.0f} | "
               f"{b['wear_number_total_N'] / eq7[n]:.3f} | {p['spring']:.2f} | {tq} | "
@@ -368,8 +372,7 @@ def main(argv=None) -> int:
     if len(const) == 2 and all(len(v) == len(out) for v in const.values()):
         lo, hi = sorted(const)
         w = {T: {n: _objective(r) for n, r in rs.items()} for T, rs in const.items()}
-        n_lost = {T: sum(bool(broken_rules({**by[n]["coupled_eq7"]["totals"], **r}, by[n]["coupled_eq7"]["totals"],
-                                           tangent=False)) for n, r in rs.items()) for T, rs in const.items()}
+        n_lost = {T: sum(breaks(n, r) for n, r in rs.items()) for T, rs in const.items()}
         better = sum(min(w[lo][n], w[hi][n]) for n in w[lo])
         print(f"the given constant torques on each of these curves: {lo / 1e3:+g} kN m {sum(w[lo].values()) / acc:.3f} x "
               f"({n_lost[lo]} lost), {hi / 1e3:+g} kN m {sum(w[hi].values()) / acc:.3f} x ({n_lost[hi]} lost), "
