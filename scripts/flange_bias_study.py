@@ -54,10 +54,18 @@ def _run(job):
     return {k: r[k] for k in ("scenario", "controller", "vehicle", "scenario_fields", "totals", "steps")}
 
 
+def _hindsight_key(r: dict) -> tuple[bool, float]:
+    """Order of the hindsight choice: runs with a wear figure that did not derail first, then by wear."""
+    t = r["totals"]
+    w = t["wear_number_total_N"]
+    return (w is None or bool(t.get("derailed")), float("inf") if w is None else float(w))
+
+
 def hindsight_runs(runs: list[dict], biases: list[float], alpha_min_rad: float) -> list[dict]:
     """Per curve, the run of least wear among the biases (``HINDSIGHT_SIGN``, with two or more
     biases) and among feedback_flange_passive and the biases (``HINDSIGHT_ANY``), each a copy
-    of the chosen run under that controller name."""
+    of the chosen run under that controller name; a run without a wear figure (it ended before
+    any sample) or derailed is chosen only if every candidate is."""
     by: dict[str, dict[str, dict]] = {}
     for r in runs:
         by.setdefault(r["scenario"], {})[r["controller"]] = r
@@ -66,7 +74,7 @@ def hindsight_runs(runs: list[dict], biases: list[float], alpha_min_rad: float) 
     out = []
     for name, among in rows:
         for rs in by.values():
-            best = min((rs[c] for c in among), key=lambda r: r["totals"]["wear_number_total_N"] or 0.0)
+            best = min((rs[c] for c in among), key=_hindsight_key)
             out.append(best | {"controller": name})
     return out
 

@@ -64,6 +64,11 @@ def test_hindsight_rows_take_the_least_wear_per_curve(capsys):
     # 2200 / 3000 N and 2300 / 3000 N; curve a's +10 kN m run breaks the flange-share rule (0.9 > 0.52)
     assert f"| {fb.HINDSIGHT_ANY} | 2200 | 0.733 | 1 (0 / 1 / 0 / 0 / 0) | a |" in text
     assert f"| {fb.HINDSIGHT_SIGN} | 2300 | 0.767 | 1 (0 / 1 / 0 / 0 / 0) | a |" in text
+    # a run without a wear figure (it ended before any sample) or a derailed one is not the least wear
+    gone = [_run("c", "coupled_eq7", 500.0), _run("c", "feedback_flange_passive", 450.0),
+            _run("c", "flange_bias+10kNm", None), _run("c", "flange_bias-10kNm", 100.0)]
+    gone[3]["totals"]["derailed"] = True
+    assert [r["totals"]["wear_number_total_N"] for r in fb.hindsight_runs(gone, [10e3, -10e3], 0.0)] == [450.0, 100.0]
     # one bias: no "better bias" row
     fb.report([r for r in runs if r["controller"] != "flange_bias-10kNm"], [10e3], 0.0)
     assert fb.HINDSIGHT_SIGN not in capsys.readouterr().out
