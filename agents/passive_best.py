@@ -112,10 +112,12 @@ class PassiveBest(Controller):
     needs_binding = True
     name = "passive_best"
 
-    def __init__(self, table: Mapping[str, float] | None = None, search: bool = True):
+    def __init__(self, table: Mapping[str, float] | None = None, search: bool = True, grid=GRID,
+                 refine_steps: int = REFINE_STEPS):
         super().__init__()
         self.table = dict(load_table() if table is None else table)
         self.search = bool(search)
+        self.grid, self.refine_steps = tuple(grid), int(refine_steps)  # see search_best_k
         self.k_psi: float | None = None
         self.source = ""
         self.searched: list[tuple[float, float]] = []
@@ -135,7 +137,8 @@ class PassiveBest(Controller):
             self.k_psi, self.source = self.table[key], "table"
         elif self.search:
             k7 = u.layout.couplings[0].k_psi_eq7_N_m_per_rad
-            self.k_psi, _, self.searched = search_best_k(lambda k: episode_score(sc, k, u.vehicle), k7)
+            self.k_psi, _, self.searched = search_best_k(lambda k: episode_score(sc, k, u.vehicle), k7, self.grid,
+                                                         self.refine_steps)
             self.table[key] = self.k_psi
             self.source = "search"
         else:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -46,11 +47,24 @@ def run_cli(module: str, *args: str, timeout: float = 240.0) -> subprocess.Compl
 
 @pytest.fixture(scope="session")
 def smoke_run(tmp_path_factory) -> Path:
-    """A few hundred steps of PPO in a subprocess (2 SubprocVecEnv workers); returns the run folder."""
-    root = tmp_path_factory.mktemp("train")
-    cfg = root / "smoke.yaml"
-    cfg.write_text(SMOKE_CONFIG)
-    proc = run_cli("agents.train", "--config", str(cfg), "--total-timesteps", "256", "--log-folder", str(root / "logs"),
-                   "--run-name", "smoke", "--seed", "3", "--n-envs", "2", "--no-progress-bar")
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    return root / "logs" / "smoke"
+    """A few hundred steps of PPO in a subprocess (2 SubprocVecEnv workers); returns the run folder.
+
+    Trained once per test session: under pytest-xdist the first worker that needs it trains it
+    in the session's shared temp folder while holding a file lock, the others wait for the lock
+    and reuse the run (pytest-xdist's recipe for a session fixture made once). Tests only read it."""
+    from filelock import FileLock
+
+    base = tmp_path_factory.getbasetemp()
+    root = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "smoke_train"
+    run = root / "logs" / "smoke"
+    with FileLock(f"{root}.lock"):
+        if not (run / "train_info.json").is_file():
+            shutil.rmtree(root, ignore_errors=True)  # a worker's failed attempt: train afresh
+            root.mkdir()
+            cfg = root / "smoke.yaml"
+            cfg.write_text(SMOKE_CONFIG)
+            proc = run_cli("agents.train", "--config", str(cfg), "--total-timesteps", "256", "--log-folder",
+                           str(root / "logs"), "--run-name", "smoke", "--seed", "3", "--n-envs", "2",
+                           "--no-progress-bar")
+            assert proc.returncode == 0, proc.stdout + proc.stderr
+    return run

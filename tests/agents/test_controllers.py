@@ -16,6 +16,7 @@ import irw_gym  # noqa: F401
 from agents import controllers as C
 from agents import registry as R
 from agents import sb3io
+from agents.passive_best import fingerprint
 from irw_gym.physics.theory import coupling_stiffness, k_psi_eq7
 
 SCENARIO = "paper_curve_short"
@@ -33,7 +34,10 @@ def test_every_controller_same_interface(smoke_run):
         assert {"action_mode", "coupling", "observation_mode"} <= set(kw), ctrl.name
         env = gym.make("irw_gym/CoupledBogie-v0", scenario=SCENARIO, **kw)
         obs, _ = env.reset(seed=0)
+        if ctrl.name == "passive_best":  # its search (13 episodes) has its own test (test_feedback_and_oracle)
+            ctrl.table[fingerprint(env.unwrapped.episode.scenario, env.unwrapped.vehicle)] = 1.1 * k_psi_eq7()
         ctrl.bind(env)
+        assert getattr(ctrl, "source", "table") == "table", ctrl.name
         a, state = ctrl.predict(obs)
         assert a.shape == (2,) and a.dtype == np.float32 and np.all(np.abs(a) <= 1.0), ctrl.name
         assert state is None

@@ -24,6 +24,10 @@ def strict_json(text: str):
     return json.loads(text, parse_constant=bad)
 
 
+# the tests of tiny_eval run in one xdist worker, so the module fixture's irw-eval run is made once
+TINY_EVAL_GROUP = pytest.mark.xdist_group("tiny_eval")
+
+
 @pytest.fixture(scope="module")
 def tiny_eval(smoke_run, tmp_path_factory):
     out = tmp_path_factory.mktemp("eval") / "out"
@@ -37,6 +41,7 @@ def tiny_eval(smoke_run, tmp_path_factory):
     return out, js, proc
 
 
+@TINY_EVAL_GROUP
 def test_tiny_suite_outputs(tiny_eval):
     out, js, proc = tiny_eval
     doc = strict_json(js.read_text())
@@ -71,6 +76,7 @@ def _header_cells(md: str) -> list[list[str]]:
             for i in range(len(lines) - 1) if lines[i + 1].startswith("|-")]
 
 
+@TINY_EVAL_GROUP
 def test_table_renders(tiny_eval):
     """table.md: every row has as many cells as its header (no '|' inside a header), restoring
     distance not shown for curves, no nan when the suite has no tangent, the marks explained."""
@@ -94,6 +100,7 @@ def test_table_renders(tiny_eval):
     assert "≥" in md and "tangent scenarios only" in md  # the legend of the marks
 
 
+@TINY_EVAL_GROUP
 def test_out_folder_needs_force_and_force_replaces_only_its_files(tiny_eval, tmp_path, capsys):
     out, js, _ = tiny_eval
     before = (out / "results.json").read_text()

@@ -85,6 +85,28 @@ def test_passive_best_searches_the_plant_and_uses_its_table():
         off.bind(env)
 
 
+def test_passive_best_searches_episodes_of_the_plant_it_binds_to():
+    """Without a table entry, bind runs the search on the scenario as run and its plant (a grid of
+    two factors here, then two golden-section steps): on the softer k_sx it takes the knife edge's
+    0.8 k7, where eq. 7 of the nominal vehicle runs at the flange; the next bind uses the result."""
+    plant = KNIFE.replace(vehicle_overrides=SOFT)
+    k7 = k_psi_eq7()
+    ctrl = PassiveBest(table={}, grid=(0.8, 1.0), refine_steps=2)
+    env = gym.make("irw_gym/CoupledBogie-v0", scenario=plant, **ctrl.env_kwargs)
+    env.reset(seed=0)
+    ctrl.bind(env)
+    ks = [k for k, _ in ctrl.searched]
+    assert ctrl.source == "search" and len(ks) == 4 and ks[:2] == pytest.approx([0.8 * k7, k7])
+    scores = dict(ctrl.searched)
+    assert ctrl.k_psi == pytest.approx(0.8 * k7) and scores[ctrl.k_psi] == min(scores.values())
+    assert scores[ctrl.k_psi] < 0.5 * scores[ks[1]]  # eq. 7 on this plant is far off its optimum
+    assert env.unwrapped.sim.k_spring == pytest.approx(ctrl.k_psi)
+    assert ctrl.table == {fingerprint(env.unwrapped.episode.scenario, "three_car"): ctrl.k_psi}
+    env.reset(seed=0)
+    ctrl.bind(env)
+    assert ctrl.source == "table" and env.unwrapped.sim.k_spring == pytest.approx(0.8 * k7)
+
+
 @pytest.mark.parametrize("name", [n for n in R.controller_names() if R.controller_spec(n).kind in
                                   ("classical", "feedback", "learned")])
 def test_deployable_controllers_run_without_the_simulator(name):

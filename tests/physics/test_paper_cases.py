@@ -16,6 +16,7 @@ from irw_gym.physics.params import VehicleParams
 from irw_gym.physics.scenario import PAPER_CURVE
 
 IRW = ("bogie1", "bogie2", "bogie3", "bogie4")
+pytestmark = pytest.mark.xdist_group("paper")  # one xdist worker: the module's irw-paper run is made once
 
 
 @pytest.fixture(scope="module")
