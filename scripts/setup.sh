@@ -1,13 +1,11 @@
 #!/usr/bin/env bash
 # Create .venv (if missing) and install irw_gym with its training, test and Ray extras.
 # torch comes as the CPU build 2.13.0 (on this machine kind pip takes it from a local file).
-#
-# Two things keep a fresh machine's setup short (measured in README, "Tests"):
-# * --no-compile: pip does not byte-compile the tens of thousands of files of torch, Ray and the
-#   rest at install time; Python compiles the modules a run imports, once, on first import.
-# * the physics core's compiled kernels (numba, cached on disk beside the sources) are built in
-#   the background, on the second core, while pip installs the training and Ray extras; the
-#   first run (the tests' two workers, or the benchmark) then loads them instead of compiling.
+# The physics core's compiled kernels (numba, cached on disk beside the sources; 40-55 s of one
+# core on this machine kind) are built in the background while pip installs torch and the
+# extras, so the first run (each of the tests' two workers, or the benchmark) loads them instead
+# of compiling them. pip keeps byte-compiling what it installs: with PYTHONDONTWRITEBYTECODE set,
+# as on this machine kind, Python would never write the byte-code of a module it imports.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
@@ -15,7 +13,7 @@ if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 . .venv/bin/activate
-pipq() { python -m pip install -q --disable-pip-version-check --no-compile "$@" 2>&1 | grep -v "^WARNING: Location" || true; }
+pipq() { python -m pip install -q --disable-pip-version-check "$@" 2>&1 | grep -v "^WARNING: Location" || true; }
 pipq --upgrade pip
 pipq -e .  # the core: numpy, numba, mujoco, gymnasium (what the kernels need)
 # PYTHONPATH=. : the build reads the sources, not the editable install the next pip call replaces
