@@ -107,6 +107,8 @@ class PassiveBest(Controller):
     takes the scenario as run from the env, finds its k_psi (stored table or search) and sets
     the mechanism spring to it before the first step (the train starts at rest in the straight:
     the spring holds no deflection yet, so this is the same as building the env with it).
+    ``grid`` and ``refine_steps`` are the search's (:func:`search_best_k`; :data:`GRID`,
+    :data:`REFINE_STEPS` by default, as the stored table was made).
     """
 
     needs_binding = True

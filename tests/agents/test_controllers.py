@@ -34,10 +34,11 @@ def test_every_controller_same_interface(smoke_run):
         assert {"action_mode", "coupling", "observation_mode"} <= set(kw), ctrl.name
         env = gym.make("irw_gym/CoupledBogie-v0", scenario=SCENARIO, **kw)
         obs, _ = env.reset(seed=0)
-        if ctrl.name == "passive_best":  # its search (13 episodes) has its own test (test_feedback_and_oracle)
+        oracle = ctrl.name == "passive_best"  # its search (13 episodes) has its own test (test_feedback_and_oracle)
+        if oracle:
             ctrl.table[fingerprint(env.unwrapped.episode.scenario, env.unwrapped.vehicle)] = 1.1 * k_psi_eq7()
         ctrl.bind(env)
-        assert getattr(ctrl, "source", "table") == "table", ctrl.name
+        assert not oracle or ctrl.source == "table"
         a, state = ctrl.predict(obs)
         assert a.shape == (2,) and a.dtype == np.float32 and np.all(np.abs(a) <= 1.0), ctrl.name
         assert state is None

@@ -72,7 +72,7 @@ def test_search_finds_a_sharp_optimum_a_grid_would_miss():
     assert s == 0.1 and abs(k / 1e5 - 0.8) < 0.015 and len(seen) <= 14
 
 
-def test_passive_best_searches_the_plant_and_uses_its_table():
+def test_passive_best_uses_its_table_and_without_search_refuses_what_it_lacks():
     plant = KNIFE.replace(vehicle_overrides=SOFT)
     k7 = k_psi_eq7()
     env = gym.make("irw_gym/CoupledBogie-v0", scenario=plant, **PassiveBest(table={}).env_kwargs)
