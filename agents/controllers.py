@@ -43,6 +43,7 @@ Controllers (the registry of names is :mod:`agents.registry`)
 
 from __future__ import annotations
 
+import copy
 import math
 from typing import Any, Mapping
 
@@ -335,6 +336,46 @@ class ResidualWrapper(gym.Wrapper):
         if self.penalty:
             info = {**info, "residual_penalty": charged}
         return obs, total, term, trunc, info
+
+
+class BaselineRewardWrapper(gym.Wrapper):
+    """reward = the env's reward - the reward a baseline controller earns on a twin of the episode.
+
+    At every reset the env (with its wrappers below this one) is copied (``copy.deepcopy``: the
+    same scenario, plant, irregularity draw, sensor noise stream and random generator, bit for
+    bit), the baseline controller is bound to the copy, and the copy is stepped with the
+    baseline's action in lockstep with the env; each step's reward is the env's minus the
+    twin's (``info["baseline_reward"]``: the twin's; 0 once the twin's episode has ended).
+    The twin does not see the policy's actions, so its reward is a control variate: the
+    policy's objective is unchanged, but the scenario's own wear level (which differs by orders
+    of magnitude across the envelope, and which the value function would otherwise have to
+    guess from sensors) is taken out of the returns, leaving what the policy's actions changed.
+    Training only (``irw-train``'s ``reward_baseline``); it doubles the physics per step.
+    """
+
+    def __init__(self, env: gym.Env, baseline: "Controller"):
+        super().__init__(env)
+        if not isinstance(baseline, Controller):
+            raise TypeError(f"baseline must be a Controller (agents.registry.make_controller(name)), got {baseline!r}")
+        self.baseline = baseline
+        self._twin = None
+        self._twin_obs = None
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self._twin = copy.deepcopy(self.env)
+        self._twin_obs = obs
+        self.baseline.bind(self._twin)
+        return obs, info
+
+    def step(self, action):
+        obs, r, term, trunc, info = self.env.step(action)
+        r_twin = 0.0
+        if self._twin is not None:
+            self._twin_obs, r_twin, t_term, t_trunc, _ = self._twin.step(self.baseline.predict(self._twin_obs)[0])
+            if t_term or t_trunc:
+                self._twin = None
+        return obs, float(r) - float(r_twin), term, trunc, {**info, "baseline_reward": float(r_twin)}
 
 
 # ------------------------------------------------------------------------------ base ------

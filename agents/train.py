@@ -66,6 +66,13 @@ residual_hold_steps  n in [1, 500]: the policy decides every n env steps and its
                     takes a second, which per-step exploration noise averages out
 residual_penalty    w >= 0: the reward of a training step minus w x mean((gate x policy action)^2),
                     the price of using the residual (default 0; training only)
+reward_baseline     a non-learned controller of the registry (:func:`reward_baseline_names`, e.g.
+                    ``feedback``, ``coupled_eq7``) that acts on the training env's own env kwargs:
+                    each step's reward minus what that controller earns on a twin of the episode
+                    (the same scenario, plant and draws, copied at every reset), a control
+                    variate that takes the scenario's own wear level out of the returns
+                    (:class:`agents.controllers.BaselineRewardWrapper`; default null; training
+                    only, twice the physics per step)
 max_wall_time_s     stop learning after this wall time [s] and save (overridden by ``--max-wall-time-s``)
 validation          ``{every_steps: N, scenarios: M}``: every N environment steps (and at the start
                     and the end) the policy is run as the evaluator runs it on M validation scenarios
@@ -117,7 +124,8 @@ ALLOWED_KEYS = (
     "algo", "policy", "policy_kwargs", "hyperparams", "env_kwargs", "normalize", "n_envs", "vec_env", "num_threads",
     "total_timesteps", "seed", "checkpoint_freq", "torch_threads", "action_offset", "action_scale", "residual_base",
     "residual_curves_only", "residual_flange_fade_m", "residual_flange_ramp_m", "residual_flange_lock",
-    "residual_penalty", "residual_setpoint_rad", "residual_hold_steps", "max_wall_time_s", "validation",
+    "residual_penalty", "residual_setpoint_rad", "residual_hold_steps", "reward_baseline", "max_wall_time_s",
+    "validation",
 )
 VALIDATION_KEYS = ("every_steps", "scenarios")
 NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon")
@@ -361,6 +369,7 @@ def validate_config(cfg: Mapping, where: str = "config") -> None:
         raise ConfigError(f"{where}: residual_penalty must be a number in [0, 100], got {pen!r}")
     if pen and rb is None:
         raise ConfigError(f"{where}: residual_penalty needs a residual_base")
+    check_reward_baseline(cfg, where)
     val = cfg.get("validation")
     if val is not None:
         if not isinstance(val, Mapping) or set(val) - set(VALIDATION_KEYS) or "every_steps" not in val:
@@ -371,6 +380,34 @@ def validate_config(cfg: Mapping, where: str = "config") -> None:
     mw = cfg.get("max_wall_time_s")
     if mw is not None and (isinstance(mw, bool) or not isinstance(mw, (int, float)) or mw <= 0):
         raise ConfigError(f"{where}: max_wall_time_s must be a positive number of seconds, got {mw!r}")
+
+
+def reward_baseline_names() -> list[str]:
+    """The controllers ``irw-train`` accepts as ``reward_baseline``: the passive presets and the
+    residual bases (every non-learned controller that needs no search)."""
+    from agents.registry import controller_names, controller_spec, residual_base_names
+
+    return [n for n in controller_names() if controller_spec(n).kind == "passive"] + residual_base_names()
+
+
+def check_reward_baseline(cfg: Mapping, where: str) -> None:
+    """ConfigError unless ``reward_baseline`` is null or a :func:`reward_baseline_names` entry whose
+    env kwargs (action mode, coupling, observation mode) the training env has: the twin it drives
+    is a copy of that env."""
+    name = cfg.get("reward_baseline")
+    if name is None:
+        return
+    allowed = reward_baseline_names()
+    if name not in allowed:
+        raise ConfigError(f"{where}: reward_baseline must be null or one of {allowed}, got {name!r}")
+    from agents.controllers import DEFAULT_ENV_KWARGS
+    from agents.registry import make_controller
+
+    env_kwargs = {**DEFAULT_ENV_KWARGS, **dict(cfg.get("env_kwargs") or {})}
+    for key, want in make_controller(name).env_kwargs.items():
+        if env_kwargs.get(key) != want:
+            raise ConfigError(f"{where}: reward_baseline {name!r} needs env_kwargs.{key} = {want!r}, "
+                              f"the training env has {env_kwargs.get(key)!r}")
 
 
 def check_env_kwargs(env_id: str, env_kwargs: Mapping) -> None:
@@ -406,11 +443,13 @@ def _ignore_interrupts_in_worker() -> None:
 def residual_options(cfg: Mapping) -> dict[str, Any]:
     """The residual keys of a (validated) config as :func:`wrap_env`'s ``residual`` argument:
     the keyword arguments ``gate``, ``penalty``, ``setpoint_rad`` and ``hold_steps`` of
-    :class:`agents.controllers.ResidualWrapper`."""
+    :class:`agents.controllers.ResidualWrapper`, and ``reward_baseline`` (a controller name or
+    None)."""
     from agents.controllers import ResidualGate, residual_hold_steps, residual_setpoint
 
     return {"gate": ResidualGate.from_config(cfg), "penalty": float(cfg.get("residual_penalty", 0.0)),
-            "setpoint_rad": residual_setpoint(cfg), "hold_steps": residual_hold_steps(cfg)}
+            "setpoint_rad": residual_setpoint(cfg), "hold_steps": residual_hold_steps(cfg),
+            "reward_baseline": cfg.get("reward_baseline")}
 
 
 def make_env(env_id: str, env_kwargs: Mapping, action_offset: float = 0.0, action_scale: float = 1.0,
@@ -426,14 +465,22 @@ def make_env(env_id: str, env_kwargs: Mapping, action_offset: float = 0.0, actio
 
 def wrap_env(env, action_offset: float = 0.0, action_scale: float = 1.0, residual_base: str | None = None,
              residual: Mapping | None = None):
-    """The training wrappers of one env: the residual base controller (``residual``: the gate
-    and penalty of :func:`residual_options`) or the action offset / scale."""
+    """The training wrappers of one env: the reward baseline's twin (innermost), then the residual
+    base controller (``residual``: the gate and penalty of :func:`residual_options`) or the
+    action offset / scale."""
+    residual = dict(residual or {})
+    baseline = residual.pop("reward_baseline", None)
+    if baseline:
+        from agents.controllers import BaselineRewardWrapper
+        from agents.registry import make_controller
+
+        env = BaselineRewardWrapper(env, make_controller(baseline))
     if residual_base:
         from agents.controllers import ResidualWrapper
         from agents.registry import make_controller
 
         return ResidualWrapper(env, make_controller(residual_base), float(action_offset), float(action_scale),
-                               **dict(residual or {}))
+                               **residual)
     if action_offset or action_scale != 1.0:
         from agents.controllers import ActionOffsetWrapper
 

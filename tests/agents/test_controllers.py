@@ -480,6 +480,41 @@ def test_the_residual_penalty_prices_the_policy_action():
     assert 0 < charged < 200  # nothing on the tangent (gate 0), the price on the curve
 
 
+def test_the_reward_baseline_is_the_twin_episode_of_its_controller():
+    """BaselineRewardWrapper: reward = the env's reward - what the baseline earns on a copy of the
+    episode. Driven by the baseline itself, every step's reward is exactly 0 (the copy replays the
+    env bit for bit: scenario, plant deviations, irregularities, sensor noise); driven by other
+    actions, the subtracted reward is that of the baseline alone on a fresh env reset with the same
+    seed, and the env's own trajectory is that of the unwrapped env."""
+    kw = dict(scenario="random", vary_parameters=True, randomize_sensors=True, **R.make_controller("feedback").env_kwargs)
+
+    def wrapped():
+        return C.BaselineRewardWrapper(gym.make("irw_gym/CoupledBogie-v0", **kw), R.make_controller("feedback"))
+
+    env, own = wrapped(), R.make_controller("feedback")
+    obs, _ = env.reset(seed=11)
+    own.bind(env)
+    for _ in range(300):
+        obs, r, _, _, info = env.step(own.predict(obs)[0])
+        assert r == 0.0 and info["baseline_reward"] < 0.0
+    env, plain, alone, base = wrapped(), gym.make("irw_gym/CoupledBogie-v0", **kw), gym.make(
+        "irw_gym/CoupledBogie-v0", **kw), R.make_controller("feedback")
+    env.reset(seed=12)
+    plain.reset(seed=12)
+    obs_alone, _ = alone.reset(seed=12)
+    base.bind(alone)
+    rng = np.random.default_rng(1)
+    for _ in range(300):
+        a = rng.uniform(-1, 1, 2)
+        obs, r, *_, info = env.step(a)
+        obs_plain, r_plain, *_ = plain.step(a)
+        obs_alone, r_alone, *_ = alone.step(base.predict(obs_alone)[0])
+        np.testing.assert_array_equal(obs, obs_plain)
+        assert info["baseline_reward"] == r_alone and r == r_plain - r_alone
+    with pytest.raises(TypeError, match="baseline must be a Controller"):
+        C.BaselineRewardWrapper(plain, "feedback")
+
+
 def _relative_yaw_error(env, obs):
     """measured relative yaw - radial relative yaw 2 b kappa per coupled pair [rad] (the
     observation's blocks, unscaled), sensor noise off."""

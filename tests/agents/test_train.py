@@ -102,6 +102,9 @@ def test_shipped_configs_resolve(name):
     ({"default": {"algo": "ppo", "residual_base": "feedback", "residual_hold_steps": 0}},
      "residual_hold_steps must be an integer in [1, 500]"),
     ({"default": {"algo": "ppo", "residual_hold_steps": 25}}, "residual_hold_steps needs a residual_base"),
+    ({"default": {"algo": "ppo", "reward_baseline": "learned_torque"}}, "reward_baseline must be null or one of"),
+    ({"default": {"algo": "ppo", "reward_baseline": "feedback_stiffness"}},
+     "reward_baseline 'feedback_stiffness' needs env_kwargs.action_mode = 'stiffness', the training env has 'torque'"),
 ])
 def test_bad_config_exits_2_before_any_folder(tmp_path, capsys, patch, needle):
     cfg = tmp_path / "bad.yaml"
@@ -335,3 +338,21 @@ def test_validation_section_writes_the_learning_curve(tmp_path, monkeypatch):
         assert d["scenarios"][0]["wear_number_total_N"] == d["scenarios"][1]["wear_number_total_N"] > 0
         assert d["score_mean"] == pytest.approx(d["scenarios"][0]["score"])
     assert lines[0]["train_episode_reward_mean"] is None and lines[-1]["wall_s"] >= 0
+
+
+def test_reward_baseline_runs_under_the_residual_and_a_zero_residual_earns_nothing():
+    """irw-train's wrappers with ``reward_baseline: feedback`` over the ``feedback`` base: the twin is
+    innermost, so the residual policy's zero action is the baseline's own run and every decision's
+    reward (a sum over the held env steps) is exactly 0."""
+    import gymnasium as gym
+
+    from agents.controllers import BaselineRewardWrapper, ResidualWrapper
+
+    cfg = {"residual_base": "feedback", "residual_curves_only": True, "residual_setpoint_rad": 0.02,
+           "residual_hold_steps": 5, "reward_baseline": "feedback"}
+    env = train.wrap_env(gym.make("irw_gym/CoupledBogie-v0", scenario="paper_curve_short"), residual_base="feedback",
+                         residual=train.residual_options(cfg))
+    assert isinstance(env, ResidualWrapper) and isinstance(env.env, BaselineRewardWrapper)
+    env.reset(seed=0)
+    rewards = [env.step([0.0, 0.0])[1] for _ in range(40)]
+    assert rewards == [0.0] * 40
