@@ -468,16 +468,16 @@ def wrap_env(env, action_offset: float = 0.0, action_scale: float = 1.0, residua
     """The training wrappers of one env: the reward baseline's twin (innermost), then the residual
     base controller (``residual``: the gate and penalty of :func:`residual_options`) or the
     action offset / scale."""
+    from agents.registry import make_controller
+
     residual = dict(residual or {})
     baseline = residual.pop("reward_baseline", None)
     if baseline:
         from agents.controllers import BaselineRewardWrapper
-        from agents.registry import make_controller
 
         env = BaselineRewardWrapper(env, make_controller(baseline))
     if residual_base:
         from agents.controllers import ResidualWrapper
-        from agents.registry import make_controller
 
         return ResidualWrapper(env, make_controller(residual_base), float(action_offset), float(action_scale),
                                **residual)
