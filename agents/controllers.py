@@ -44,6 +44,7 @@ Controllers (the registry of names is :mod:`agents.registry`)
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 from typing import Any, Mapping
 
@@ -109,6 +110,8 @@ def flange_fade(env, observation, y0_m: float, y1_m: float) -> np.ndarray:
 
 #: the allowed range [m] of ``residual_flange_fade_m``'s two bounds
 FLANGE_FADE_RANGE_M = (0.0, 0.02)
+#: the allowed range [mrad] of ``residual_flange_lock_alpha_mrad``
+LOCK_ALPHA_RANGE_MRAD = (0.0, 50.0)
 
 
 class ResidualGate:
@@ -130,14 +133,22 @@ class ResidualGate:
       takes one wheelset of the pair off the flange, cannot shut it, nor can a wheelset thrown
       to its flange for a moment by an irregularity open it. The state is per episode
       (:meth:`reset` after every env reset; the gate is then called once per env step, on one
-      observation).
+      observation);
+    * ``flange_lock_alpha_mrad`` [mrad] (with ``flange_lock``): the lock also needs the pair's
+      estimated attack angles (the base's :meth:`~agents.feedback.FeedbackController.attack_angles`,
+      from the frames' yaw sensors) at least this large on average over the lock's second
+      (FlangeLock's ``alpha_min_rad``, docs/control.md section 12): a pair at one flange with the
+      attack angle that wears it, not one running on its tread next to the flange, where any
+      setpoint move tips both wheelsets into a flange state that holds itself (section 11).
 
     The training-config keys ``residual_curves_only`` / ``residual_flange_fade_m`` /
-    ``residual_flange_ramp_m`` / ``residual_flange_lock`` (:meth:`from_config`); used by
-    :class:`ResidualWrapper` in training and by :class:`LearnedPolicy` at evaluation.
+    ``residual_flange_ramp_m`` / ``residual_flange_lock`` / ``residual_flange_lock_alpha_mrad``
+    (:meth:`from_config`); used by :class:`ResidualWrapper` in training and by
+    :class:`LearnedPolicy` at evaluation.
     """
 
-    def __init__(self, curves_only: bool = False, flange_fade_m=None, flange_ramp_m=None, flange_lock: bool = False):
+    def __init__(self, curves_only: bool = False, flange_fade_m=None, flange_ramp_m=None, flange_lock: bool = False,
+                 flange_lock_alpha_mrad=None):
         for key, v in (("residual_curves_only", curves_only), ("residual_flange_lock", flange_lock)):
             if not isinstance(v, bool):
                 raise ValueError(f"{key} must be true or false, got {v!r}")
@@ -145,12 +156,22 @@ class ResidualGate:
         self.flange_fade_m = self._bounds("residual_flange_fade_m", flange_fade_m)
         self.flange_ramp_m = self._bounds("residual_flange_ramp_m", flange_ramp_m)
         self.flange_lock = flange_lock
+        self.flange_lock_alpha_rad = None  # [rad]
+        if flange_lock_alpha_mrad is not None:
+            a, (lo, hi) = flange_lock_alpha_mrad, LOCK_ALPHA_RANGE_MRAD
+            if isinstance(a, bool) or not isinstance(a, (int, float)) or not math.isfinite(a) or not (lo < a <= hi):
+                raise ValueError(f"residual_flange_lock_alpha_mrad must be null or a number in ({lo:g}, {hi:g}] mrad, "
+                                 f"got {a!r}")
+            if not flange_lock:
+                raise ValueError("residual_flange_lock_alpha_mrad needs residual_flange_lock: true")
+            self.flange_lock_alpha_rad = float(a) * 1e-3
         given = [k for k, on in (("residual_flange_fade_m", self.flange_fade_m is not None),
                                  ("residual_flange_ramp_m", self.flange_ramp_m is not None),
                                  ("residual_flange_lock", flange_lock)) if on]
         if len(given) > 1:
             raise ValueError(f"{' and '.join(given)} exclude each other: give one")
-        self._lock, self._pairs = None, None  # the flange lock's state of the episode and the env's pairs (reset)
+        # the flange lock's state of the episode, the residual's base and the env's pairs (reset)
+        self._lock, self._base, self._pairs = None, None, None
 
     @staticmethod
     def _bounds(key: str, value):
@@ -168,7 +189,8 @@ class ResidualGate:
         """The gate of a training config (ValueError naming the key for a bad value, or for a
         gate without ``residual_base``)."""
         gate = cls(config.get("residual_curves_only", False), config.get("residual_flange_fade_m"),
-                   config.get("residual_flange_ramp_m"), config.get("residual_flange_lock", False))
+                   config.get("residual_flange_ramp_m"), config.get("residual_flange_lock", False),
+                   config.get("residual_flange_lock_alpha_mrad"))
         if gate.active and not config.get("residual_base"):
             raise ValueError("residual_curves_only / residual_flange_fade_m / residual_flange_ramp_m / "
                              "residual_flange_lock need a residual_base")
@@ -179,12 +201,21 @@ class ResidualGate:
         return (self.curves_only or self.flange_fade_m is not None or self.flange_ramp_m is not None
                 or self.flange_lock)
 
-    def reset(self, env) -> None:
-        """A new episode on ``env`` (the unwrapped env): the flange lock starts RADIAL."""
+    def reset(self, env, base=None) -> None:
+        """A new episode on ``env`` (the unwrapped env): the flange lock starts RADIAL. ``base``:
+        the residual's base controller, bound to the env (its attack-angle estimate, needed with
+        ``flange_lock_alpha_mrad``)."""
         if self.flange_lock:
             from agents.feedback import GATE_LOCK, FlangeLockState  # agents.feedback imports this module
 
-            self._lock = FlangeLockState(GATE_LOCK, env.layout.n_couplings, env.dt)
+            lock = GATE_LOCK
+            if self.flange_lock_alpha_rad is not None:
+                if not hasattr(base, "attack_angles"):
+                    raise ValueError(f"residual_flange_lock_alpha_mrad needs a feedback controller as residual_base "
+                                     f"(its attack-angle estimate), got {getattr(base, 'name', base)!r}")
+                lock = dataclasses.replace(GATE_LOCK, alpha_min_rad=self.flange_lock_alpha_rad)
+            self._lock = FlangeLockState(lock, env.layout.n_couplings, env.dt)
+            self._base = base
             self._pairs = np.asarray(env.layout.coupling_irw_pairs, dtype=np.int64)  # (pairs, 2) IRW indices
 
     def __call__(self, env, observation):
@@ -206,14 +237,17 @@ class ResidualGate:
                                  f"{obs.shape}")
             y = observed(env, obs, "lateral_displacement_sensor")[self._pairs]
             curve = curve_gate(env, obs) > 0.0
-            g = g * self._lock.update(y, curve, float(observed(env, obs, "speed")[0])).astype(np.float64)
+            alpha = None if self.flange_lock_alpha_rad is None else self._base.attack_angles(obs)
+            g = g * self._lock.update(y, curve, float(observed(env, obs, "speed")[0]), alpha).astype(np.float64)
         return g
 
     def describe(self) -> dict[str, Any]:
         return {"residual_curves_only": self.curves_only,
                 "residual_flange_fade_m": None if self.flange_fade_m is None else list(self.flange_fade_m),
                 "residual_flange_ramp_m": None if self.flange_ramp_m is None else list(self.flange_ramp_m),
-                "residual_flange_lock": self.flange_lock}
+                "residual_flange_lock": self.flange_lock,
+                "residual_flange_lock_alpha_mrad": (None if self.flange_lock_alpha_rad is None
+                                                    else self.flange_lock_alpha_rad * 1e3)}
 
 
 #: the allowed range [rad] of ``residual_setpoint_rad`` (the setpoint residual's authority)
@@ -313,7 +347,7 @@ class ResidualWrapper(gym.Wrapper):
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
         self.base.bind(self.env)
-        self.gate.reset(self.env.unwrapped)
+        self.gate.reset(self.env.unwrapped, self.base)
         self._obs = obs
         return obs, info
 
@@ -787,7 +821,7 @@ class LearnedPolicy(Controller):
         self.check_vehicle(u.vehicle)
         if self.base is not None:
             self.base.bind(env)
-        self.gate.reset(u)
+        self.gate.reset(u, self.base)
         _check_env(self, u, self.env_kwargs)
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:

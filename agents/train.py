@@ -54,6 +54,11 @@ residual_flange_lock  true: the residual acts on a pair only from the moment bot
                     for 1 s (agents.feedback.GATE_LOCK); the policy's own action, which takes one
                     wheelset off the flange, does not shut it. Excludes the fade and the ramp
                     (default false)
+residual_flange_lock_alpha_mrad  a number in (0, 50] [mrad] (with residual_flange_lock): the lock
+                    also needs the pair's attack angles, estimated by the base from the frames' yaw
+                    sensors, at least this large on average over its second: a pair at its flange
+                    with the attack angle that wears it, not one on its tread next to the flange
+                    (default null: no attack-angle test)
 residual_setpoint_rad  a number in (0, 0.05] [rad]: the policy's action moves the setpoint of the
                     base's PI instead of being added to its action (the base: a feedback controller):
                     each coupled pair is held at radial + residual_setpoint_rad x gate x action x
@@ -124,8 +129,8 @@ ALLOWED_KEYS = (
     "algo", "policy", "policy_kwargs", "hyperparams", "env_kwargs", "normalize", "n_envs", "vec_env", "num_threads",
     "total_timesteps", "seed", "checkpoint_freq", "torch_threads", "action_offset", "action_scale", "residual_base",
     "residual_curves_only", "residual_flange_fade_m", "residual_flange_ramp_m", "residual_flange_lock",
-    "residual_penalty", "residual_setpoint_rad", "residual_hold_steps", "reward_baseline", "max_wall_time_s",
-    "validation",
+    "residual_flange_lock_alpha_mrad", "residual_penalty", "residual_setpoint_rad", "residual_hold_steps",
+    "reward_baseline", "max_wall_time_s", "validation",
 )
 VALIDATION_KEYS = ("every_steps", "scenarios")
 NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "epsilon")
@@ -353,17 +358,19 @@ def validate_config(cfg: Mapping, where: str = "config") -> None:
     from agents.controllers import ResidualGate, residual_hold_steps, residual_setpoint
 
     try:
-        ResidualGate.from_config(cfg)
+        gate = ResidualGate.from_config(cfg)
         residual_hold_steps(cfg)
         sp = residual_setpoint(cfg)
     except ValueError as exc:
         raise ConfigError(f"{where}: {exc}") from None
-    if sp is not None:
-        from agents.registry import make_controller
+    from agents.registry import make_controller
 
-        if not hasattr(make_controller(rb), "set_setpoint"):
-            raise ConfigError(f"{where}: residual_setpoint_rad needs a feedback controller as residual_base "
-                              f"(one with a PI setpoint), got {rb!r}")
+    if sp is not None and not hasattr(make_controller(rb), "set_setpoint"):
+        raise ConfigError(f"{where}: residual_setpoint_rad needs a feedback controller as residual_base "
+                          f"(one with a PI setpoint), got {rb!r}")
+    if gate.flange_lock_alpha_rad is not None and not hasattr(make_controller(rb), "attack_angles"):
+        raise ConfigError(f"{where}: residual_flange_lock_alpha_mrad needs a feedback controller as residual_base "
+                          f"(its attack-angle estimate), got {rb!r}")
     pen = cfg.get("residual_penalty", 0.0)
     if isinstance(pen, bool) or not isinstance(pen, (int, float)) or not (0.0 <= pen <= 100.0):
         raise ConfigError(f"{where}: residual_penalty must be a number in [0, 100], got {pen!r}")

@@ -4,7 +4,8 @@ deviation from the nominal vehicle, for eq. (7), passive_best, feedback, feedbac
 and every shipped seed of the learned policies (agents/pretrained/seeds/, one colour per mode), on three curves (the
 plant changes; every controller keeps the nominal design).
 
-Writes docs/figures/robustness_ksx.png and .json (refuses to overwrite without --force):
+Writes docs/figures/robustness_ksx.png and .json, or ``--out PREFIX``.png and .json (refuses to
+overwrite without --force):
 
     python scripts/robustness.py [--deviations -30,-20,-10,0,10,20,30] [--controllers ...] [--workers 2] [--force]
 
@@ -131,15 +132,17 @@ def probe(study: dict, devs, workers: int) -> int:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--deviations", default="-30,-20,-10,0,10,20,30", help="k_sx deviations [%]")
+    ap.add_argument("--deviations", default="-30,-20,-10,0,10,20,30", help="k_sx deviations [%%]")
     ap.add_argument("--controllers", default=None, help="default: the baselines and every shipped seed")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--force", action="store_true")
+    ap.add_argument("--out", type=Path, default=OUT, metavar="PREFIX",
+                    help="where the figure and JSON go: PREFIX.png, PREFIX.json (default: docs/figures/robustness_ksx)")
     ap.add_argument("--probe", default=None, metavar="DEVS",
                     help="k_sx deviations [%%] at which to probe constant torques instead (module docstring)")
     args = ap.parse_args(argv)
     if args.probe is not None:
-        study = json.loads(OUT.with_suffix(".json").read_text())
+        study = json.loads(args.out.with_suffix(".json").read_text())
         try:
             devs = [int(x) for x in args.probe.split(",")]
         except ValueError:
@@ -153,7 +156,7 @@ def main(argv=None) -> int:
 
     try:
         for suffix in (".png", ".json"):
-            check_output_file(OUT.with_suffix(suffix), args.force, "output")
+            check_output_file(args.out.with_suffix(suffix), args.force, "output")
     except OutputError as exc:
         print(f"robustness: error: {exc}", file=sys.stderr)
         return 2
@@ -189,11 +192,11 @@ def main(argv=None) -> int:
     np.atleast_1d(axes)[0].legend(fontsize=8)
     fig.suptitle("Plant deviation no controller is told: secondary kx (grey: the +-20 % of the targets)")
     fig.tight_layout()
-    with atomic_path(OUT.with_suffix(".png")) as tmp:
+    with atomic_path(args.out.with_suffix(".png")) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
-    write_json(OUT.with_suffix(".json"), {"deviations_percent": devs, "wear_total_N": res,
+    write_json(args.out.with_suffix(".json"), {"deviations_percent": devs, "wear_total_N": res,
                                           "command": "python scripts/robustness.py " + " ".join(argv or sys.argv[1:])})
-    print(f"wrote {OUT.with_suffix('.png')}, {OUT.with_suffix('.json')}")
+    print(f"wrote {args.out.with_suffix('.png')}, {args.out.with_suffix('.json')}")
     return 0
 
 

@@ -1,8 +1,9 @@
 """The repository stands on its own: no path outside it, licences present, docs generated from the code,
-configs inside the package, every CLI answers --version."""
+configs inside the package, every CLI answers --version, every script --help."""
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
@@ -67,3 +68,12 @@ def test_every_cli_answers_version(module):
 
     p = subprocess.run([sys.executable, "-m", module, "--version"], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0 and p.stdout.strip().endswith(__version__), p.stdout + p.stderr
+
+
+@pytest.mark.parametrize("script", sorted(p.name for p in (REPO / "scripts").glob("*.py")))
+def test_every_script_answers_help(script):
+    """Every script's --help prints its usage (argparse formats the help strings only then: a bare
+    % in one is a crash that no other run shows)."""
+    p = subprocess.run([sys.executable, str(REPO / "scripts" / script), "--help"], capture_output=True, text=True,
+                       timeout=120, cwd=REPO, env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert p.returncode == 0 and "usage:" in p.stdout, p.stdout + p.stderr

@@ -457,6 +457,57 @@ def test_the_flange_lock_gate_opens_on_a_pair_at_one_flange_and_its_own_action_c
     assert np.array(opened).max(axis=0).tolist() == [1, 1]  # both pairs reach one flange there: the gate opened
 
 
+def test_the_flange_lock_with_the_attack_angle_test_stays_shut_on_a_pair_running_on_its_tread():
+    """residual_flange_lock_alpha_mrad: both wheelsets of a pair beyond 4.5 mm on one side open
+    the latched gate only if their attack angles, estimated by the base from the frames' yaw
+    sensors, average at least the bound; with small attack angles (tread running next to the
+    flange) it stays shut for as long as they last, with 10 mrad it opens after the lock's
+    second plus the mean's rise. Observations of paper_curve's circular part, the lateral
+    displacement and frame-yaw blocks set."""
+    env = gym.make("irw_gym/CoupledBogie-v0", scenario="paper_curve", sensor_noise_std=0.0)
+    u = env.unwrapped
+    obs, _ = env.reset(seed=0)
+    for _ in range(700):  # into the circular curve
+        obs, *_ = env.step(np.zeros(2))
+    base = R.make_controller("feedback")
+    base.bind(env)
+    scale, pairs = u.obs_table.scale, np.asarray(u.layout.coupling_irw_pairs)
+    sy, sf = u.observation_structure["lateral_displacement_sensor"], u.observation_structure["frame_car_relative_yaw"]
+
+    def at(alpha_rad):
+        """pair I at one flange (5 mm) with both attack angles alpha_rad, pair II on the tread"""
+        o = obs.copy()
+        y = np.zeros(sy.stop - sy.start)
+        y[pairs[0]] = 0.005
+        o[sy] = y / scale[sy]
+        fcy = o[sf] * scale[sf]
+        fcy[pairs[0]] += alpha_rad - base.attack_angles(obs)[0]
+        o[sf] = fcy / scale[sf]
+        return o
+
+    np.testing.assert_allclose(base.attack_angles(at(0.010))[0], [0.010, 0.010], atol=1e-6)
+    gate = C.ResidualGate(flange_lock=True, flange_lock_alpha_mrad=5.0)
+    with pytest.raises(ValueError, match="needs a feedback controller"):
+        gate.reset(u, R.make_controller("classical"))
+    gate.reset(u, base)
+    assert all(gate(u, at(0.002)).tolist() == [0.0, 0.0] for _ in range(500))  # 10 s at 2 mrad: shut
+    opened = [gate(u, at(0.010))[0] for _ in range(200)]
+    first = opened.index(1.0)
+    assert 50 < first < 150 and all(opened[first:])  # the mean reaches 5 mrad in about 0.7 s, then the lock's 1 s
+    plain = C.ResidualGate(flange_lock=True)  # without the test: open after the lock's second at 2 mrad
+    plain.reset(u)
+    assert [plain(u, at(0.002))[0] for _ in range(50)][48:] == [0.0, 1.0]
+    for bad, msg in (({"flange_lock_alpha_mrad": 5.0}, "needs residual_flange_lock: true"),
+                     ({"flange_lock": True, "flange_lock_alpha_mrad": 0.0}, r"in \(0, 50\] mrad"),
+                     ({"flange_lock": True, "flange_lock_alpha_mrad": float("nan")}, r"in \(0, 50\] mrad")):
+        with pytest.raises(ValueError, match=msg):
+            C.ResidualGate(**bad)
+    config = {"residual_base": "feedback", "residual_setpoint_rad": 0.02, "residual_flange_lock": True,
+              "residual_flange_lock_alpha_mrad": 5.0}
+    policy = C.LearnedPolicy(_ConstantModel(u.observation_space, 0.5), config=config, base=R.make_controller("feedback"))
+    assert policy.describe()["residual_flange_lock_alpha_mrad"] == 5.0  # evaluation reads the key
+
+
 def test_the_residual_penalty_prices_the_policy_action():
     """reward with residual_penalty w = the reward without it - w x mean((gate x action)^2),
     the same trajectory otherwise."""

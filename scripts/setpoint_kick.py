@@ -1,0 +1,142 @@
+#!/usr/bin/env python
+"""What a setpoint move does where a setpoint residual's gate opens: constant setpoints under a
+training config's gate, on chosen scenarios.
+
+A setpoint residual (``residual_setpoint_rad`` over ``feedback``, docs/control.md section 11)
+acts only where its gate (``residual_flange_lock`` and friends, agents.controllers.ResidualGate)
+is open. This runs, per scenario, the policy that always answers the same action a, i.e. a
+setpoint of radial + residual_setpoint_rad x a x sign(curvature) wherever the gate of
+``--config`` opens, through the evaluator's own path (agents.controllers.LearnedPolicy with the
+config's gate, hold and setpoint; only the model is a constant), for each setpoint of
+``--setpoints-mrad`` (0: ``feedback`` itself) beside ``coupled_eq7``. Printed per run: total
+IRW wear [N], flange-contact share and the share of env steps with each pair's gate open.
+Whether any setpoint move pays on a scenario, or every one loses whatever its sign and size,
+is a property of the scenario and the gate, not of a trained policy::
+
+    python scripts/setpoint_kick.py --suite results/heldout/envelope_s31.yaml --scenarios env01 \\
+        --config configs/train/ppo_torque_setpoint_lock.yaml --setpoints-mrad=-20,-5,-2,0,2,5,20
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+
+class _Constant:
+    """An SB3-like model that always answers ``value`` on every coupling."""
+
+    def __init__(self, observation_space, n: int, value: float):
+        self.observation_space, self.n, self.value = observation_space, n, value
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.full(np.shape(obs)[:-1] + (self.n,), self.value, np.float32), state
+
+
+class _GateLog:
+    """A ResidualGate that records its value at every env step, and where it has a flange lock
+    whether the lock is BLOCKED (shut for the rest of the curve by its hard-stop test)."""
+
+    def __init__(self, gate):
+        self.gate, self.log, self.blocked = gate, [], []
+
+    def reset(self, env, base=None):
+        self.gate.reset(env, base)
+
+    def __call__(self, env, observation):
+        from agents.feedback import BLOCKED
+
+        g = self.gate(env, observation)
+        n = env.layout.n_couplings
+        self.log.append(np.broadcast_to(np.asarray(g, dtype=float), (n,)).copy())
+        lock = self.gate._lock
+        self.blocked.append(np.zeros(n) if lock is None else (lock.state == BLOCKED).astype(float))
+        return g
+
+    def describe(self):
+        return self.gate.describe()
+
+
+def _run(job):
+    import gymnasium as gym
+
+    import irw_gym  # noqa: F401
+    from agents.controllers import LearnedPolicy
+    from agents.evaluate import evaluate_one
+    from agents.registry import make_controller
+
+    scenario, vehicle, config, sp_mrad = job
+    if sp_mrad is None:
+        return evaluate_one(scenario, "coupled_eq7", record=False, vehicle=vehicle), None
+    base = make_controller(config["residual_base"])
+    probe = gym.make("irw_gym/CoupledBogie-v0", **base.env_kwargs)
+    n = probe.unwrapped.layout.n_couplings
+    model = _Constant(probe.observation_space, n, sp_mrad * 1e-3 / config["residual_setpoint_rad"])
+    probe.close()
+    policy = LearnedPolicy(model, config=config, base=base, name=f"setpoint_{sp_mrad:+g}mrad")
+    policy.gate = _GateLog(policy.gate)
+    r = evaluate_one(scenario, policy, record=False, vehicle=vehicle)
+    log = policy.gate
+    return r, (np.mean(log.log, axis=0), np.mean(log.blocked, axis=0)) if log.log else (np.zeros(n), np.zeros(n))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--suite", default="envelope", help="suite name or YAML file (default: envelope)")
+    ap.add_argument("--scenarios", required=True, help="comma-separated scenario names of the suite")
+    ap.add_argument("--config", required=True, help="a training config with residual_setpoint_rad (its gate, hold "
+                                                    "and setpoint authority are used)")
+    ap.add_argument("--setpoints-mrad", default="-20,-2,0,2,20",
+                    help="setpoints over radial [mrad], comma-separated, each within +-residual_setpoint_rad")
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args(argv)
+    from agents.evaluate import UsageError, load_suite
+    from agents.train import ConfigError, load_config
+
+    try:
+        config = load_config(args.config)
+    except (ConfigError, OSError) as exc:
+        ap.error(f"--config: {exc}")
+    sp = config.get("residual_setpoint_rad")
+    if not sp or not config.get("residual_base"):
+        ap.error(f"--config {args.config}: needs residual_base and residual_setpoint_rad (a setpoint residual)")
+    try:
+        sps = [float(x) for x in args.setpoints_mrad.split(",")]
+    except ValueError:
+        ap.error(f"--setpoints-mrad must be comma-separated numbers, got {args.setpoints_mrad!r}")
+    if not sps or any(not np.isfinite(x) or abs(x) > sp * 1e3 for x in sps):
+        ap.error(f"--setpoints-mrad: each must be within +-{sp * 1e3:g} mrad (the config's residual_setpoint_rad), "
+                 f"got {args.setpoints_mrad!r}")
+    if not (1 <= args.workers <= 64):
+        ap.error(f"--workers must be in [1, 64], got {args.workers}")
+    try:
+        suite = load_suite(args.suite)
+    except UsageError as exc:
+        ap.error(str(exc))
+    by_name = {s.name: s for s in suite["scenarios"]}
+    names = args.scenarios.split(",")
+    unknown = [n for n in names if n not in by_name]
+    if unknown:
+        ap.error(f"--scenarios: {unknown} not in {suite['path']} (it has {sorted(by_name)})")
+    jobs = [(by_name[n], suite["vehicles"].get(n), config, s) for n in names for s in [None, *sps]]
+    print(f"{len(names)} scenarios x {len(sps) + 1} runs on {args.workers} workers; gate: "
+          f"{ {k: v for k, v in config.items() if k.startswith('residual_flange') or k == 'residual_curves_only'} }",
+          flush=True)
+    with ProcessPoolExecutor(args.workers) as pool:
+        out = list(pool.map(_run, jobs))
+    print("\n| scenario | controller | wear [N] | flange share | gate open, share of steps per pair | "
+          "lock BLOCKED, share of steps per pair |")
+    print("|---|---|---|---|---|---|")
+    for (sc, _, _, s), (r, g) in zip(jobs, out):
+        t = r["totals"]
+        label = "coupled_eq7" if s is None else f"setpoint {s:+g} mrad" + (" (feedback)" if s == 0 else "")
+        shares = ["", ""] if g is None else [" / ".join(f"{x:.3f}" for x in v) for v in g]
+        print(f"| {sc.name} | {label} | {t['wear_number_total_N']:.1f} | {t['flange_contact_share']:.3f} | "
+              f"{shares[0]} | {shares[1]} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
