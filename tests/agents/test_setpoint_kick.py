@@ -1,9 +1,9 @@
 """scripts/setpoint_kick.py: constant setpoints under a training config's gate. Checked on a wide
-curve (R 1200 m, 40 km/h, 10 mm: a few newtons of wear, the IRW pairs on their treads at about
-5 mm): the latched gate opens there and either setpoint puts the pairs at their flanges; with
-the attack-angle test it stays shut and every setpoint's run is feedback's bit for bit; the
-table; the CLI's errors (a setpoint beyond the config's authority, a config that is no setpoint
-residual, an unknown scenario)."""
+curve (R 1200 m, 40 km/h, 10 mm: a few newtons of wear under feedback): the latched gate opens
+there and a setpoint of 20 mrad multiplies the wear by more than 20; with the attack-angle test
+the gate stays shut and every setpoint's run is feedback's bit for bit; the table; the CLI's
+errors (a setpoint beyond the config's authority, a config that is no setpoint residual, an
+unknown scenario)."""
 from __future__ import annotations
 
 import pytest
