@@ -124,8 +124,12 @@ def main(argv=None) -> int:
     print(f"{len(names)} scenarios x {len(sps) + 1} runs on {args.workers} workers; gate: "
           f"{ {k: v for k, v in config.items() if k.startswith('residual_flange') or k == 'residual_curves_only'} }",
           flush=True)
+    out = []
     with ProcessPoolExecutor(args.workers) as pool:
-        out = list(pool.map(_run, jobs))
+        for (sc, _, _, s), res in zip(jobs, pool.map(_run, jobs)):  # in order, as they finish
+            out.append(res)
+            print(f"  {len(out)}/{len(jobs)} runs ({sc.name}, {'coupled_eq7' if s is None else f'{s:+g} mrad'})",
+                  flush=True)
     print("\n| scenario | controller | wear [N] | flange share | gate open, share of steps per pair | "
           "lock BLOCKED, share of steps per pair |")
     print("|---|---|---|---|---|---|")
