@@ -365,10 +365,11 @@ def validate_config(cfg: Mapping, where: str = "config") -> None:
         raise ConfigError(f"{where}: {exc}") from None
     from agents.registry import make_controller
 
-    if sp is not None and not hasattr(make_controller(rb), "set_setpoint"):
+    base = make_controller(rb) if sp is not None or gate.flange_lock_alpha_rad is not None else None
+    if sp is not None and not hasattr(base, "set_setpoint"):
         raise ConfigError(f"{where}: residual_setpoint_rad needs a feedback controller as residual_base "
                           f"(one with a PI setpoint), got {rb!r}")
-    if gate.flange_lock_alpha_rad is not None and not hasattr(make_controller(rb), "attack_angles"):
+    if gate.flange_lock_alpha_rad is not None and not hasattr(base, "attack_angles"):
         raise ConfigError(f"{where}: residual_flange_lock_alpha_mrad needs a feedback controller as residual_base "
                           f"(its attack-angle estimate), got {rb!r}")
     pen = cfg.get("residual_penalty", 0.0)
