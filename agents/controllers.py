@@ -139,16 +139,21 @@ class ResidualGate:
       from the frames' yaw sensors) at least this large on average over the lock's second
       (FlangeLock's ``alpha_min_rad``, docs/control.md section 12): a pair at one flange with the
       attack angle that wears it, not one running on its tread next to the flange, where any
-      setpoint move tips both wheelsets into a flange state that holds itself (section 11).
+      setpoint move tips both wheelsets into a flange state that holds itself (section 11);
+    * ``flange_lock_alpha_max_mrad`` [mrad] (with ``flange_lock_alpha_mrad``, above it): and that
+      mean at most this large at the lock; a locked pair whose mean grows beyond it is shut for the
+      rest of the curve (FlangeLock's ``alpha_max_rad``; docs/control.md section 11, "A band on
+      the attack angle").
 
     The training-config keys ``residual_curves_only`` / ``residual_flange_fade_m`` /
-    ``residual_flange_ramp_m`` / ``residual_flange_lock`` / ``residual_flange_lock_alpha_mrad``
+    ``residual_flange_ramp_m`` / ``residual_flange_lock`` / ``residual_flange_lock_alpha_mrad`` /
+    ``residual_flange_lock_alpha_max_mrad``
     (:meth:`from_config`); used by :class:`ResidualWrapper` in training and by
     :class:`LearnedPolicy` at evaluation.
     """
 
     def __init__(self, curves_only: bool = False, flange_fade_m=None, flange_ramp_m=None, flange_lock: bool = False,
-                 flange_lock_alpha_mrad=None):
+                 flange_lock_alpha_mrad=None, flange_lock_alpha_max_mrad=None):
         for key, v in (("residual_curves_only", curves_only), ("residual_flange_lock", flange_lock)):
             if not isinstance(v, bool):
                 raise ValueError(f"{key} must be true or false, got {v!r}")
@@ -156,15 +161,16 @@ class ResidualGate:
         self.flange_fade_m = self._bounds("residual_flange_fade_m", flange_fade_m)
         self.flange_ramp_m = self._bounds("residual_flange_ramp_m", flange_ramp_m)
         self.flange_lock = flange_lock
-        self.flange_lock_alpha_rad = None  # [rad]
-        if flange_lock_alpha_mrad is not None:
-            a, (lo, hi) = flange_lock_alpha_mrad, LOCK_ALPHA_RANGE_MRAD
-            if isinstance(a, bool) or not isinstance(a, (int, float)) or not math.isfinite(a) or not (lo < a <= hi):
-                raise ValueError(f"residual_flange_lock_alpha_mrad must be null or a number in ({lo:g}, {hi:g}] mrad, "
-                                 f"got {a!r}")
-            if not flange_lock:
-                raise ValueError("residual_flange_lock_alpha_mrad needs residual_flange_lock: true")
-            self.flange_lock_alpha_rad = float(a) * 1e-3
+        self.flange_lock_alpha_rad = self._alpha("residual_flange_lock_alpha_mrad", flange_lock_alpha_mrad)  # [rad]
+        if self.flange_lock_alpha_rad is not None and not flange_lock:
+            raise ValueError("residual_flange_lock_alpha_mrad needs residual_flange_lock: true")
+        self.flange_lock_alpha_max_rad = self._alpha("residual_flange_lock_alpha_max_mrad",
+                                                     flange_lock_alpha_max_mrad)  # [rad]
+        if self.flange_lock_alpha_max_rad is not None and not (
+                self.flange_lock_alpha_rad is not None and self.flange_lock_alpha_max_rad > self.flange_lock_alpha_rad):
+            raise ValueError(f"residual_flange_lock_alpha_max_mrad needs residual_flange_lock_alpha_mrad below it, got "
+                             f"{flange_lock_alpha_max_mrad!r} with residual_flange_lock_alpha_mrad "
+                             f"{flange_lock_alpha_mrad!r}")
         given = [k for k, on in (("residual_flange_fade_m", self.flange_fade_m is not None),
                                  ("residual_flange_ramp_m", self.flange_ramp_m is not None),
                                  ("residual_flange_lock", flange_lock)) if on]
@@ -172,6 +178,17 @@ class ResidualGate:
             raise ValueError(f"{' and '.join(given)} exclude each other: give one")
         # the flange lock's state of the episode, the residual's base and the env's pairs (reset)
         self._lock, self._base, self._pairs = None, None, None
+
+    @staticmethod
+    def _alpha(key: str, value):
+        """An attack-angle key [mrad] as [rad] (None: not given)."""
+        if value is None:
+            return None
+        lo, hi = LOCK_ALPHA_RANGE_MRAD
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not (
+                lo < value <= hi):
+            raise ValueError(f"{key} must be null or a number in ({lo:g}, {hi:g}] mrad, got {value!r}")
+        return float(value) * 1e-3
 
     @staticmethod
     def _bounds(key: str, value):
@@ -190,7 +207,7 @@ class ResidualGate:
         gate without ``residual_base``)."""
         gate = cls(config.get("residual_curves_only", False), config.get("residual_flange_fade_m"),
                    config.get("residual_flange_ramp_m"), config.get("residual_flange_lock", False),
-                   config.get("residual_flange_lock_alpha_mrad"))
+                   config.get("residual_flange_lock_alpha_mrad"), config.get("residual_flange_lock_alpha_max_mrad"))
         if gate.active and not config.get("residual_base"):
             raise ValueError("residual_curves_only / residual_flange_fade_m / residual_flange_ramp_m / "
                              "residual_flange_lock need a residual_base")
@@ -213,7 +230,8 @@ class ResidualGate:
                 if not hasattr(base, "attack_angles"):
                     raise ValueError(f"residual_flange_lock_alpha_mrad needs a feedback controller as residual_base "
                                      f"(its attack-angle estimate), got {getattr(base, 'name', base)!r}")
-                lock = dataclasses.replace(GATE_LOCK, alpha_min_rad=self.flange_lock_alpha_rad)
+                lock = dataclasses.replace(GATE_LOCK, alpha_min_rad=self.flange_lock_alpha_rad,
+                                           alpha_max_rad=self.flange_lock_alpha_max_rad or 0.0)
             self._lock = FlangeLockState(lock, env.layout.n_couplings, env.dt)
             self._base = base
             self._pairs = np.asarray(env.layout.coupling_irw_pairs, dtype=np.int64)  # (pairs, 2) IRW indices
@@ -247,7 +265,9 @@ class ResidualGate:
                 "residual_flange_ramp_m": None if self.flange_ramp_m is None else list(self.flange_ramp_m),
                 "residual_flange_lock": self.flange_lock,
                 "residual_flange_lock_alpha_mrad": (None if self.flange_lock_alpha_rad is None
-                                                    else self.flange_lock_alpha_rad * 1e3)}
+                                                    else self.flange_lock_alpha_rad * 1e3),
+                "residual_flange_lock_alpha_max_mrad": (None if self.flange_lock_alpha_max_rad is None
+                                                        else self.flange_lock_alpha_max_rad * 1e3)}
 
 
 #: the allowed range [rad] of ``residual_setpoint_rad`` (the setpoint residual's authority)

@@ -107,7 +107,10 @@ class FlangeLock:
     ``alpha_min_rad`` > 0 the lock also needs the pair's mean |attack angle|, estimated from the
     sensors (:meth:`FeedbackController.attack_angles`, a first-order mean over ``hold_s``), at
     least that large: at the flange with the attack angle that wears it, not on the tread near it
-    (section 12's test).
+    (section 12's test). With ``alpha_max_rad`` > 0 that mean must also be at most that large at
+    the lock, and a locked pair whose mean grows beyond it is BLOCKED (radial for the rest of the
+    curve): a bound on the attack angle a lock may hold (docs/control.md section 11, "A band on
+    the attack angle").
     A factor above 1 is a stiffness the actuator cannot emulate at the env's 50 Hz with its lag
     (10-35 ms): the relative-yaw loop goes unstable, oscillations of a few steps' period that
     grow toward the torque limit (section 8 measures them). In stiffness mode the factor is the
@@ -123,12 +126,16 @@ class FlangeLock:
     off_s: float = 1.0
     bias_Nm: float = 0.0
     alpha_min_rad: float = 0.0
+    alpha_max_rad: float = 0.0
 
     def __post_init__(self):
         _check_ranges(self, {"factor": (0.0, 3.0), "on_m": (0.001, 0.02), "hold_s": (0.0, 10.0),
                              "max_speed_m_s": (0.0, 100.0), "out_m": (0.0, 0.005), "off_m": (0.0, 0.02),
                              "off_s": (0.0, 30.0), "bias_Nm": (-15e3, 15e3),
-                             "alpha_min_rad": (0.0, 0.05)})
+                             "alpha_min_rad": (0.0, 0.05), "alpha_max_rad": (0.0, 0.05)})
+        if 0.0 < self.alpha_max_rad <= self.alpha_min_rad:
+            raise ValueError(f"FlangeLock.alpha_max_rad must be 0 (no bound) or above alpha_min_rad "
+                             f"({self.alpha_min_rad!r}), got {self.alpha_max_rad!r}")
 
 
 RADIAL, LOCKED, BLOCKED = 0, 1, 2  # FlangeLock states per pair
@@ -148,7 +155,7 @@ GATE_LOCK = FlangeLock(factor=1.0, max_speed_m_s=20.0)
 
 class FlangeLockState:
     """A :class:`FlangeLock`'s state machine over one episode, per coupled pair: RADIAL, LOCKED
-    or BLOCKED (the hard-stop test failed: radial for the rest of the curve). Used by
+    or BLOCKED (the hard-stop test failed, or the attack-angle bound: radial for the rest of the curve). Used by
     :class:`FeedbackLaw` (the lock's spring) and by the setpoint residual's gate
     ``residual_flange_lock`` (agents.controllers.ResidualGate: the residual acts only on a
     locked pair)."""
@@ -172,11 +179,16 @@ class FlangeLockState:
         y = np.asarray(y_pair, dtype=float)  # (pairs, 2) [m], + left
         side_now = np.sign(y[:, 0])
         same = np.all(np.abs(y) > L.on_m, axis=1) & (side_now == np.sign(y[:, 1])) & (speed <= L.max_speed_m_s)
-        if L.alpha_min_rad > 0.0:
+        too_large = np.zeros(len(self.state), dtype=bool)
+        if L.alpha_min_rad > 0.0 or L.alpha_max_rad > 0.0:
             if alpha_pair is None:
-                raise ValueError("a FlangeLock with alpha_min_rad > 0 needs alpha_pair, the attack angles (pairs, 2) [rad]")
+                raise ValueError("a FlangeLock with alpha_min_rad or alpha_max_rad > 0 needs alpha_pair, the attack "
+                                 "angles (pairs, 2) [rad]")
             self.alpha_mean = pair_alpha_mean(self.alpha_mean, alpha_pair, dt, L.hold_s)
             same = same & (self.alpha_mean >= L.alpha_min_rad)
+            if L.alpha_max_rad > 0.0:
+                too_large = self.alpha_mean > L.alpha_max_rad
+                same = same & ~too_large
         radial = self.state == RADIAL
         self.timer = np.where(radial & same, self.timer + dt, 0.0)  # the hold
         lock_now = radial & (self.timer >= L.hold_s)
@@ -187,7 +199,7 @@ class FlangeLockState:
         s = self.side[:, None] * y
         locked = (self.state == LOCKED) & ~lock_now
         not_a_stop = np.any(s > self.at_lock + L.out_m, axis=1)
-        self.state = np.where(locked & not_a_stop, BLOCKED, self.state)
+        self.state = np.where(locked & (not_a_stop | too_large), BLOCKED, self.state)
         free = np.all(s < L.off_m, axis=1)
         self.free_timer = np.where(locked & free, self.free_timer + dt, 0.0)
         left = (self.state == LOCKED) & (self.free_timer >= L.off_s)

@@ -59,6 +59,9 @@ residual_flange_lock_alpha_mrad  a number in (0, 50] [mrad] (with residual_flang
                     sensors, at least this large on average over its second: a pair at its flange
                     with the attack angle that wears it, not one on its tread next to the flange
                     (default null: no attack-angle test)
+residual_flange_lock_alpha_max_mrad  a number in (0, 50] [mrad] above residual_flange_lock_alpha_mrad:
+                    that mean must also be at most this large at the lock, and a locked pair whose
+                    mean grows beyond it is shut for the rest of the curve (default null: no bound)
 residual_setpoint_rad  a number in (0, 0.05] [rad]: the policy's action moves the setpoint of the
                     base's PI instead of being added to its action (the base: a feedback controller):
                     each coupled pair is held at radial + residual_setpoint_rad x gate x action x
@@ -129,7 +132,8 @@ ALLOWED_KEYS = (
     "algo", "policy", "policy_kwargs", "hyperparams", "env_kwargs", "normalize", "n_envs", "vec_env", "num_threads",
     "total_timesteps", "seed", "checkpoint_freq", "torch_threads", "action_offset", "action_scale", "residual_base",
     "residual_curves_only", "residual_flange_fade_m", "residual_flange_ramp_m", "residual_flange_lock",
-    "residual_flange_lock_alpha_mrad", "residual_penalty", "residual_setpoint_rad", "residual_hold_steps",
+    "residual_flange_lock_alpha_mrad", "residual_flange_lock_alpha_max_mrad", "residual_penalty",
+    "residual_setpoint_rad", "residual_hold_steps",
     "reward_baseline", "max_wall_time_s", "validation",
 )
 VALIDATION_KEYS = ("every_steps", "scenarios")

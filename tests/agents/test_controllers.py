@@ -14,6 +14,7 @@ import pytest
 
 import irw_gym  # noqa: F401
 from agents import controllers as C
+from agents import feedback as F
 from agents import registry as R
 from agents import sb3io
 from agents.passive_best import fingerprint
@@ -457,13 +458,10 @@ def test_the_flange_lock_gate_opens_on_a_pair_at_one_flange_and_its_own_action_c
     assert np.array(opened).max(axis=0).tolist() == [1, 1]  # both pairs reach one flange there: the gate opened
 
 
-def test_the_flange_lock_with_the_attack_angle_test_stays_shut_on_a_pair_running_on_its_tread():
-    """residual_flange_lock_alpha_mrad: both wheelsets of a pair beyond 4.5 mm on one side open
-    the latched gate only if their attack angles, estimated by the base from the frames' yaw
-    sensors, average at least the bound; with small attack angles (tread running next to the
-    flange) it stays shut for as long as they last, with 10 mrad it opens after the lock's
-    second plus the mean's rise. Observations of paper_curve's circular part, the lateral
-    displacement and frame-yaw blocks set."""
+def _pair_at_flange():
+    """An env run into paper_curve's circular part, ``feedback`` bound to it, and ``at(alpha)``:
+    its observation with pair I at one flange (5 mm) at both attack angles alpha [rad] (the
+    lateral displacement and frame-yaw blocks set), pair II on the tread."""
     env = gym.make("irw_gym/CoupledBogie-v0", scenario="paper_curve", sensor_noise_std=0.0)
     u = env.unwrapped
     obs, _ = env.reset(seed=0)
@@ -486,6 +484,16 @@ def test_the_flange_lock_with_the_attack_angle_test_stays_shut_on_a_pair_running
         return o
 
     np.testing.assert_allclose(base.attack_angles(at(0.010))[0], [0.010, 0.010], atol=1e-6)
+    return u, base, at
+
+
+def test_the_flange_lock_with_the_attack_angle_test_stays_shut_on_a_pair_running_on_its_tread():
+    """residual_flange_lock_alpha_mrad: both wheelsets of a pair beyond 4.5 mm on one side open
+    the latched gate only if their attack angles, estimated by the base from the frames' yaw
+    sensors, average at least the bound; with small attack angles (tread running next to the
+    flange) it stays shut for as long as they last, with 10 mrad it opens after the lock's
+    second plus the mean's rise."""
+    u, base, at = _pair_at_flange()
     gate = C.ResidualGate(flange_lock=True, flange_lock_alpha_mrad=5.0)
     with pytest.raises(ValueError, match="needs a feedback controller"):
         gate.reset(u, R.make_controller("classical"))
@@ -506,6 +514,37 @@ def test_the_flange_lock_with_the_attack_angle_test_stays_shut_on_a_pair_running
               "residual_flange_lock_alpha_mrad": 5.0}
     policy = C.LearnedPolicy(_ConstantModel(u.observation_space, 0.5), config=config, base=R.make_controller("feedback"))
     assert policy.describe()["residual_flange_lock_alpha_mrad"] == 5.0  # evaluation reads the key
+
+
+def test_the_attack_angle_band_keeps_the_gate_shut_above_its_bound_and_shuts_a_lock_whose_angle_grows():
+    """residual_flange_lock_alpha_max_mrad: a pair at one flange with 20 mrad of attack angle does
+    not open a gate of the band [5, 12] mrad; with 10 mrad it opens; when the pair's attack angle
+    then grows to 20 mrad the gate shuts as the mean passes 12 mrad and stays shut for the rest of
+    the curve (BLOCKED), also once the angle is back at 10 mrad."""
+    u, base, at = _pair_at_flange()
+    gate = C.ResidualGate(flange_lock=True, flange_lock_alpha_mrad=5.0, flange_lock_alpha_max_mrad=12.0)
+    gate.reset(u, base)
+    assert all(gate(u, at(0.020)).tolist() == [0.0, 0.0] for _ in range(500))  # 10 s at 20 mrad: shut
+    gate.reset(u, base)
+    opened = [gate(u, at(0.010))[0] for _ in range(200)]
+    assert 50 < opened.index(1.0) < 150 and opened[-1] == 1.0
+    grown = [gate(u, at(0.020))[0] for _ in range(100)]
+    shut = grown.index(0.0)
+    assert 0 < shut < 50 and not any(grown[shut:])  # the mean passes 12 mrad in about 0.3 s
+    assert not any(gate(u, at(0.010))[0] for _ in range(300))  # BLOCKED for the rest of the curve
+    assert gate.describe()["residual_flange_lock_alpha_max_mrad"] == 12.0
+    plain = C.ResidualGate(flange_lock=True, flange_lock_alpha_mrad=5.0)  # without the bound: opens at 20 mrad
+    plain.reset(u, base)
+    assert any(plain(u, at(0.020))[0] for _ in range(200))
+    for bad, msg in (({"flange_lock": True, "flange_lock_alpha_max_mrad": 12.0}, "needs residual_flange_lock_alpha_mrad"),
+                     ({"flange_lock": True, "flange_lock_alpha_mrad": 5.0, "flange_lock_alpha_max_mrad": 5.0},
+                      "needs residual_flange_lock_alpha_mrad below it"),
+                     ({"flange_lock": True, "flange_lock_alpha_mrad": 5.0, "flange_lock_alpha_max_mrad": 60.0},
+                      r"residual_flange_lock_alpha_max_mrad must be null or a number in \(0, 50\] mrad")):
+        with pytest.raises(ValueError, match=msg):
+            C.ResidualGate(**bad)
+    with pytest.raises(ValueError, match="alpha_max_rad must be 0 .no bound. or above alpha_min_rad"):
+        F.FlangeLock(alpha_min_rad=0.005, alpha_max_rad=0.004)
 
 
 def test_the_residual_penalty_prices_the_policy_action():
