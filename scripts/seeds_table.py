@@ -6,7 +6,8 @@ are grouped by ``<mode>``; per seed the envelope totals are computed as irw-eval
 computes them (IRW wear summed over the curve scenarios, its ratio to ``coupled_eq7`` and to
 ``passive_best`` where those ran, mean restoring distance ratio on tangents, the count of
 scenarios with a loss by the per-scenario rule of ``agents.evaluate.TARGET_RULES``,
-derailments), then mean +- sd (sample sd, ddof 1) over the seeds::
+derailments), then mean +- sd (sample sd, ddof 1) over the seeds; controllers without a seed
+suffix (``feedback``, ...) are listed as they are::
 
     irw-eval --suite envelope --controllers coupled_eq7,passive_best,$(ls agents/pretrained/seeds/*.zip | paste -sd,) \
              --workers 2 --no-plots --json results/seeds.json
@@ -103,7 +104,10 @@ def main(argv=None) -> int:
     def vs_best(w):
         return f"{w / best['wear']:.3f}" if best else "–"
 
-    for name, c in (("coupled_eq7", ref), ("passive_best", best)):
+    seeded = {c for cs in groups.values() for c in cs}
+    singles = [("coupled_eq7", ref), ("passive_best", best)]
+    singles += [(c, tot[c]) for c in sorted(tot) if c not in seeded and c not in ("coupled_eq7", "passive_best")]
+    for name, c in singles:
         if c is not None:
             print(f"| {name} | – | {c['wear']:.0f} | {c['wear'] / ref['wear']:.3f} | {vs_best(c['wear'])} | "
                   f"{c['restoring'] / ref['restoring']:.3f} | {c['lost']} | {c['derailed']} |")

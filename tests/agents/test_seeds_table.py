@@ -19,10 +19,12 @@ def test_mean_and_sd_over_seeds(tmp_path, capsys):
     for seed, (wa, wb) in enumerate([(100.0, 300.0), (50.0, 250.0), (150.0, 350.0)]):  # totals 400, 300, 500
         res += [_r(f"learned_x_s{seed}", "a", wa), _r(f"learned_x_s{seed}", "b", wb),
                 _r(f"learned_x_s{seed}", "t", 5.0, "tangent")]
+    res += [_r("feedback", "a", 110.0), _r("feedback", "b", 330.0), _r("feedback", "t", 5.0, "tangent")]
     f = tmp_path / "r.json"
     f.write_text(json.dumps({"results": res}))
     assert load_script("seeds_table").main([str(f)]) == 0
     out = capsys.readouterr().out
+    assert "| feedback | – | 440 | 1.100 | – | 1.000 | 0 | 0 |" in out  # a controller without seeds, as it is
     row = next(line for line in out.splitlines() if line.startswith("| learned_x |"))
     assert "| 3 | 400 ± 100 | 1.000 ± 0.250 |" in row  # sample sd (ddof 1)
     # scenarios with a loss (> 1.05 x eq. 7 + 20 N): seed 0 none, seed 1 none, seed 2 both curves
