@@ -320,7 +320,7 @@ def test_flange_lock_with_an_attack_angle_test_locks_only_a_pair_that_wears_its_
     for _ in range(200):
         law.torque(DPSI, CURVE, np.zeros(2), 11.0, y, alpha)
     assert law.state.tolist() == [LOCKED, RADIAL]
-    with pytest.raises(ValueError, match="alpha_min_rad > 0 needs alpha_pair"):
+    with pytest.raises(ValueError, match="alpha_min_rad or alpha_max_rad > 0 needs alpha_pair"):
         _law(alpha_min_rad=0.005).torque(DPSI, CURVE, np.zeros(2), 11.0, y)
 
 
