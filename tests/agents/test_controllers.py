@@ -788,3 +788,38 @@ def test_agents_take_counts_from_the_layout():
         hits = [ln for ln in code if pattern.search(ln)]
         assert not hits, (path.name, hits)
     assert pattern.search("rel = rates[0] - rates[1]") and pattern.search("np.zeros(2)")
+
+
+def test_regate_copies_a_policy_under_another_gate(tmp_path, smoke_run, capsys):
+    """python -m agents.sb3io gate: the copy carries the new gate keys, acts through that gate
+    (load_policy builds it), keeps every other member byte for byte; the source is untouched;
+    an existing file, a key that is not a gate key and a gate ResidualGate refuses are errors
+    naming them, with nothing written."""
+    import yaml
+
+    src = tmp_path / "gated.zip"
+    shutil.copy(smoke_run / "model.zip", src)
+    pf = sb3io.read_policy_file(src)
+    gated = {**pf.config, "residual_base": "feedback", "residual_flange_lock": True,
+             "residual_flange_lock_alpha_mrad": 5.0, "residual_flange_lock_alpha_max_mrad": 12.0}
+    sb3io.embed(src, gated, pf.normalization)
+    before = src.read_bytes()
+    out = tmp_path / "gated6.zip"
+    assert sb3io.main(["gate", str(src), str(out), "--set", "residual_flange_lock_alpha_mrad=6.0"]) == 0
+    assert src.read_bytes() == before
+    cfg = yaml.safe_load(zipfile.ZipFile(out).read(sb3io.MEMBER_CONFIG))
+    assert cfg == {**gated, "residual_flange_lock_alpha_mrad": 6.0}
+    with zipfile.ZipFile(src) as a, zipfile.ZipFile(out) as b:
+        others = [n for n in a.namelist() if n != sb3io.MEMBER_CONFIG]
+        assert sorted(others) == sorted(n for n in b.namelist() if n != sb3io.MEMBER_CONFIG)
+        assert all(a.read(n) == b.read(n) for n in others)
+    assert R.load_policy(out).gate.describe()["residual_flange_lock_alpha_mrad"] == 6.0
+    for name, key_value, msg in (("gated6.zip", "residual_flange_lock_alpha_mrad=7.0", "gated6.zip exists"),
+                                 ("x.zip", "residual_penalty=0.0", "only the gate keys"),
+                                 ("y.zip", "residual_flange_lock_alpha_mrad=13.0",
+                                  "residual_flange_lock_alpha_max_mrad needs residual_flange_lock_alpha_mrad below it")):
+        capsys.readouterr()
+        assert sb3io.main(["gate", str(src), str(tmp_path / name), "--set", key_value]) == 2
+        assert msg in capsys.readouterr().err
+    assert not (tmp_path / "x.zip").exists() and not (tmp_path / "y.zip").exists()
+    assert yaml.safe_load(zipfile.ZipFile(out).read(sb3io.MEMBER_CONFIG))["residual_flange_lock_alpha_mrad"] == 6.0
