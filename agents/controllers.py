@@ -896,3 +896,70 @@ def run_episode(controller: Controller, env, seed: int = 0, scenario=None, callb
         if term or trunc:
             break
     return {"return": total, "steps": n, "terminated": bool(term), "reason": info.get("termination_reason", "")}
+
+
+#: the config keys of a setpoint/action residual's gate (:class:`ResidualGate`) that
+#: :func:`regate` may change in a policy file: the gate acts on the residual's output only, so a
+#: policy can be run under another gate than it was trained with (docs/control.md section 11)
+GATE_KEYS = ("residual_curves_only", "residual_flange_fade_m", "residual_flange_ramp_m", "residual_flange_lock",
+             "residual_flange_lock_alpha_mrad", "residual_flange_lock_alpha_max_mrad")
+
+
+def regate(src, dst, changes: Mapping[str, Any]) -> "sb3io.PolicyFile":
+    """Write a copy of the policy file ``src`` to ``dst`` (which must not exist) with the gate keys
+    ``changes`` (of :data:`GATE_KEYS`) set in its embedded config; every other member is copied
+    byte for byte. ValueError naming the key for a key outside :data:`GATE_KEYS` or a gate
+    :class:`ResidualGate` refuses; FileExistsError if ``dst`` exists."""
+    from pathlib import Path
+
+    from irw_gym.cli.outputs import atomic_path
+
+    unknown = sorted(set(changes) - set(GATE_KEYS))
+    if unknown:
+        raise ValueError(f"only the gate keys {list(GATE_KEYS)} can be changed, got {unknown}")
+    pf = sb3io.read_policy_file(src)
+    config = {**pf.config, **changes}
+    ResidualGate.from_config(config)
+    dst = Path(dst)
+    if dst.exists():
+        raise FileExistsError(f"{dst} exists: give a new file name (a policy file is never overwritten)")
+    with atomic_path(dst) as tmp:
+        tmp.write_bytes(pf.path.read_bytes())
+        sb3io.embed(tmp, config, pf.normalization)
+    return sb3io.read_policy_file(dst)
+
+def main(argv=None) -> int:
+    """``python -m agents.controllers gate MODEL.zip NEW.zip --set KEY=VALUE [...]``: a copy of a
+    residual policy under another gate (:func:`regate`; VALUE is YAML: 6.0, true, null, [0.004, 0.006])."""
+    import argparse
+    import sys
+
+    import yaml
+
+    ap = argparse.ArgumentParser(prog="python -m agents.controllers", description=main.__doc__)
+    ap.add_argument("command", choices=["gate"])
+    ap.add_argument("model", help="the policy file")
+    ap.add_argument("new", help="the copy to write (must not exist)")
+    ap.add_argument("--set", action="append", required=True, metavar="KEY=VALUE",
+                    help=f"a gate key to change, one of {', '.join(GATE_KEYS)}")
+    args = ap.parse_args(argv)
+    changes = {}
+    for item in args.set:
+        key, eq, value = item.partition("=")
+        if not eq:
+            ap.error(f"--set takes KEY=VALUE, got {item!r}")
+        try:
+            changes[key] = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            ap.error(f"--set {key}: not a YAML value ({exc})")
+    try:
+        pf = regate(args.model, args.new, changes)
+    except (PolicyLoadError, ValueError, FileExistsError) as exc:
+        print(f"controllers: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"controllers: wrote {pf.path} (" + ", ".join(f"{k}: {pf.config[k]!r}" for k in changes) + ")")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

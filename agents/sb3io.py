@@ -359,73 +359,16 @@ def pack(path: str | Path) -> PolicyFile:
     return read_policy_file(pf.path)
 
 
-#: the config keys of a setpoint/action residual's gate (agents.controllers.ResidualGate) that
-#: :func:`regate` may change in a policy file: the gate acts on the residual's output only, so a
-#: policy can be run under another gate than it was trained with (docs/control.md section 11)
-GATE_KEYS = ("residual_curves_only", "residual_flange_fade_m", "residual_flange_ramp_m", "residual_flange_lock",
-             "residual_flange_lock_alpha_mrad", "residual_flange_lock_alpha_max_mrad")
-
-
-def regate(src: str | Path, dst: str | Path, changes: Mapping[str, Any]) -> PolicyFile:
-    """Write a copy of the policy file ``src`` to ``dst`` (which must not exist) with the gate keys
-    ``changes`` (of :data:`GATE_KEYS`) set in its embedded config; every other member is copied
-    byte for byte. ValueError naming the key for a key outside :data:`GATE_KEYS` or a gate
-    :class:`agents.controllers.ResidualGate` refuses; FileExistsError if ``dst`` exists."""
-    from agents.controllers import ResidualGate
-    from irw_gym.cli.outputs import atomic_path
-
-    unknown = sorted(set(changes) - set(GATE_KEYS))
-    if unknown:
-        raise ValueError(f"only the gate keys {list(GATE_KEYS)} can be changed, got {unknown}")
-    pf = read_policy_file(src)
-    config = {**pf.config, **changes}
-    ResidualGate.from_config(config)
-    dst = Path(dst)
-    if dst.exists():
-        raise FileExistsError(f"{dst} exists: give a new file name (a policy file is never overwritten)")
-    with atomic_path(dst) as tmp:
-        tmp.write_bytes(pf.path.read_bytes())
-        embed(tmp, config, pf.normalization)
-    return read_policy_file(dst)
-
-
 def main(argv=None) -> int:
     """``python -m agents.sb3io pack MODEL.zip [...]``: embed the parts beside each zip into it
-    (and rewrite an older embedded config as :func:`upgrade_config` reads it).
-    ``python -m agents.sb3io gate MODEL.zip NEW.zip --set KEY=VALUE [...]``: a copy of a
-    residual policy under another gate (:func:`regate`; VALUE is YAML: 6.0, true, null, [0.004, 0.006])."""
+    (and rewrite an older embedded config as :func:`upgrade_config` reads it)."""
     import argparse
     import sys
 
-    import yaml
-
     ap = argparse.ArgumentParser(prog="python -m agents.sb3io", description=main.__doc__)
-    ap.add_argument("command", choices=["pack", "gate"])
-    ap.add_argument("paths", nargs="+", type=Path, help="pack: the policy files; gate: MODEL.zip NEW.zip")
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help=f"gate: a gate key to change, one of {', '.join(GATE_KEYS)}")
+    ap.add_argument("command", choices=["pack"])
+    ap.add_argument("paths", nargs="+", type=Path)
     args = ap.parse_args(argv)
-    if args.command == "gate":
-        if len(args.paths) != 2 or not args.set:
-            ap.error("gate takes MODEL.zip NEW.zip and at least one --set KEY=VALUE")
-        changes = {}
-        for item in args.set:
-            key, eq, value = item.partition("=")
-            if not eq:
-                ap.error(f"--set takes KEY=VALUE, got {item!r}")
-            try:
-                changes[key] = yaml.safe_load(value)
-            except yaml.YAMLError as exc:
-                ap.error(f"--set {key}: not a YAML value ({exc})")
-        try:
-            pf = regate(*args.paths, changes)
-        except (PolicyLoadError, ValueError, FileExistsError) as exc:
-            print(f"sb3io: error: {exc}", file=sys.stderr)
-            return 2
-        print(f"sb3io: wrote {pf.path} (" + ", ".join(f"{k}: {pf.config[k]!r}" for k in changes) + ")")
-        return 0
-    if args.set:
-        ap.error("--set belongs to the gate command")
     for p in args.paths:
         try:
             pf = pack(p)

@@ -791,7 +791,7 @@ def test_agents_take_counts_from_the_layout():
 
 
 def test_regate_copies_a_policy_under_another_gate(tmp_path, smoke_run, capsys):
-    """python -m agents.sb3io gate: the copy carries the new gate keys, acts through that gate
+    """python -m agents.controllers gate: the copy carries the new gate keys, acts through that gate
     (load_policy builds it), keeps every other member byte for byte; the source is untouched;
     an existing file, a key that is not a gate key and a gate ResidualGate refuses are errors
     naming them, with nothing written."""
@@ -805,7 +805,7 @@ def test_regate_copies_a_policy_under_another_gate(tmp_path, smoke_run, capsys):
     sb3io.embed(src, gated, pf.normalization)
     before = src.read_bytes()
     out = tmp_path / "gated6.zip"
-    assert sb3io.main(["gate", str(src), str(out), "--set", "residual_flange_lock_alpha_mrad=6.0"]) == 0
+    assert C.main(["gate", str(src), str(out), "--set", "residual_flange_lock_alpha_mrad=6.0"]) == 0
     assert src.read_bytes() == before
     cfg = yaml.safe_load(zipfile.ZipFile(out).read(sb3io.MEMBER_CONFIG))
     assert cfg == {**gated, "residual_flange_lock_alpha_mrad": 6.0}
@@ -819,7 +819,7 @@ def test_regate_copies_a_policy_under_another_gate(tmp_path, smoke_run, capsys):
                                  ("y.zip", "residual_flange_lock_alpha_mrad=13.0",
                                   "residual_flange_lock_alpha_max_mrad needs residual_flange_lock_alpha_mrad below it")):
         capsys.readouterr()
-        assert sb3io.main(["gate", str(src), str(tmp_path / name), "--set", key_value]) == 2
+        assert C.main(["gate", str(src), str(tmp_path / name), "--set", key_value]) == 2
         assert msg in capsys.readouterr().err
     assert not (tmp_path / "x.zip").exists() and not (tmp_path / "y.zip").exists()
     assert yaml.safe_load(zipfile.ZipFile(out).read(sb3io.MEMBER_CONFIG))["residual_flange_lock_alpha_mrad"] == 6.0
