@@ -270,6 +270,12 @@ class ResidualGate:
                                                         else self.flange_lock_alpha_max_rad * 1e3)}
 
 
+#: the config keys of a residual's gate, as :meth:`ResidualGate.describe` names them: those that
+#: :func:`regate` may change in a policy file (the gate acts on the residual's output only, so a
+#: policy can be run under another gate than it was trained with; docs/control.md section 11)
+GATE_KEYS = tuple(ResidualGate().describe())
+
+
 #: the allowed range [rad] of ``residual_setpoint_rad`` (the setpoint residual's authority)
 SETPOINT_RANGE_RAD = (0.0, 0.05)
 
@@ -896,13 +902,6 @@ def run_episode(controller: Controller, env, seed: int = 0, scenario=None, callb
         if term or trunc:
             break
     return {"return": total, "steps": n, "terminated": bool(term), "reason": info.get("termination_reason", "")}
-
-
-#: the config keys of a setpoint/action residual's gate (:class:`ResidualGate`) that
-#: :func:`regate` may change in a policy file: the gate acts on the residual's output only, so a
-#: policy can be run under another gate than it was trained with (docs/control.md section 11)
-GATE_KEYS = ("residual_curves_only", "residual_flange_fade_m", "residual_flange_ramp_m", "residual_flange_lock",
-             "residual_flange_lock_alpha_mrad", "residual_flange_lock_alpha_max_mrad")
 
 
 def regate(src, dst, changes: Mapping[str, Any]) -> "sb3io.PolicyFile":
