@@ -5,7 +5,9 @@ Interface (:class:`Controller`)
 ``predict(observation, state=None, episode_start=None, deterministic=True) -> (action, state)``
 exactly as ``stable_baselines3`` policies: ``action`` has the env's action shape
 ``(n_couplings,)`` (one entry per coupling of the vehicle's layout, front to back; a batch of
-observations ``(n, obs_dim)`` gives ``(n, n_couplings)``), values in [-1, 1]. Besides that:
+observations ``(n, obs_dim)`` gives ``(n, n_couplings)``, except for a controller with a state
+per control step, which refuses a batch with ValueError: ``feedback`` with k_v != 0, a policy
+with a held decision or a latched flange gate), values in [-1, 1]. Besides that:
 
 * ``env_kwargs`` (property): the keyword arguments of ``gymnasium.make`` that the controller
   needs (``action_mode``, ``coupling``, ``observation_mode``, ...); the evaluator builds each
@@ -853,11 +855,20 @@ class LearnedPolicy(Controller):
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         return sb3io.normalize_observation(obs, self.normalization)
 
+    @property
+    def stepwise(self) -> bool:
+        """True if the policy has a state per env step (a decision held for ``residual_hold_steps``
+        > 1, or a latched flange gate): it acts on one observation per env step, not a batch."""
+        return self.hold_steps > 1 or bool(self.gate.flange_lock)
+
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         obs = np.asarray(observation, dtype=np.float32)
         exp = self.model.observation_space.shape
         if obs.shape[-1:] != exp:
             raise ValueError(f"{self.name}: observation of shape {obs.shape}, the policy expects {exp}")
+        if self.stepwise and obs.ndim != 1:
+            raise ValueError(f"{self.name}: a policy with residual_hold_steps > 1 or residual_flange_lock has a state "
+                             f"per env step: give one observation per env step, not a batch of shape {obs.shape}")
         if self._since >= self.hold_steps:
             act, state = self.model.predict(self.normalize(obs), state=state, episode_start=episode_start,
                                             deterministic=deterministic)

@@ -216,8 +216,10 @@ for _name, _mode, _what in (
 register_controller("passive_best", lambda: _passive_best().PassiveBest(),
                     "the best constant k_psi of each scenario, searched with hindsight on its plant "
                     "(a reference for every passive design, not deployable)", kind="oracle")
-for _name, _what in (("learned_torque", "shipped PPO residual on `feedback` (+-3 kN m, on curves, off near the flange), torque "
-                                        "mode, trained on the envelope: the median of 3 seeds (agents/pretrained/README.md)"),
+for _name, _what in (("learned_torque", "shipped PPO setpoint residual on `feedback` (moves a pair's radial setpoint by up to "
+                                        "+-20 mrad, on curves, only while the pair is latched at one flange with its attack "
+                                        "angle in 6-12 mrad), torque mode, trained on the envelope: the median of 3 seeds "
+                                        "(agents/pretrained/README.md)"),
                      ("learned_stiffness", "shipped PPO residual on `feedback_stiffness` (+-0.3 x eq. 7, on curves, off "
                                            "near the flange), stiffness mode, trained on the envelope: the median "
                                            "of 3 seeds")):

@@ -1,7 +1,9 @@
 #!/usr/bin/env python
 """Learning curves over seeds: the training reward and the validation envelope score against
-timesteps, mean +- sd over the seeds of each action mode, from the runs' validation.jsonl
-(agents/validation.py). Writes docs/figures/learning_curves.png (refuses to overwrite without
+env steps, mean +- sd over the seeds of each action mode, from the runs' validation.jsonl
+(agents/validation.py). A policy that decides every n env steps (``residual_hold_steps`` in the
+run's config.yaml) counts n env steps per SB3 timestep and its reward per decision is divided
+by n, so that runs of either kind share both axes. Writes docs/figures/learning_curves.png (refuses to overwrite without
 --force) and prints the table of the last evaluation.
 
     python scripts/learning_curves.py --runs torque=runs/env_torque_s0,runs/env_torque_s1,... \\
@@ -24,6 +26,16 @@ def read(run: Path) -> list[dict]:
     if not p.is_file():
         raise SystemExit(f"learning_curves: error: {p} not found (a run of irw-train with a validation section)")
     return [json.loads(line) for line in p.read_text().splitlines() if line.strip()]
+
+
+def hold_steps(run: Path) -> int:
+    """Env steps per SB3 timestep of a run: its resolved config's ``residual_hold_steps`` (1 if
+    absent or if the run has no config.yaml)."""
+    import yaml
+
+    p = run / "config.yaml"
+    cfg = yaml.safe_load(p.read_text()) if p.is_file() else {}
+    return int((cfg or {}).get("residual_hold_steps") or 1)
 
 
 def reward_per_step(run: Path, bins: np.ndarray) -> np.ndarray:
@@ -71,15 +83,23 @@ def main(argv=None) -> int:
     import matplotlib.pyplot as plt
 
     fig, (ax_r, ax_s) = plt.subplots(1, 2, figsize=(11, 4))
-    print("| mode | seeds | timesteps | validation score (mean +- sd) | training reward per step, last interval (mean +- sd) |")
+    print("| mode | seeds | env steps | validation score (mean +- sd) | training reward per env step, last interval (mean +- sd) |")
     print("|---|---|---|---|---|")
     for spec in args.runs:
         mode, _, dirs = spec.partition("=")
-        runs = [read(Path(d)) for d in dirs.split(",") if d]
+        paths = [Path(d) for d in dirs.split(",") if d]
+        runs = [read(p) for p in paths]
+        holds = {hold_steps(p) for p in paths}
+        if len(holds) != 1:
+            print(f"learning_curves: error: {mode}: runs with different residual_hold_steps {sorted(holds)}",
+                  file=sys.stderr)
+            return 2
+        hold = holds.pop()
         n = min(len(r) for r in runs)
         t = np.array([r[i]["timesteps"] for i in range(n) for r in runs[:1]])
         score = np.array([[r[i]["score_mean"] for i in range(n)] for r in runs])
-        rew = np.array([reward_per_step(Path(d), t) for d in dirs.split(",") if d])
+        rew = np.array([reward_per_step(p, t) for p in paths]) / hold
+        t = t * hold
         # reward: intervals of at least half the validation period (the end of a run adds a short one)
         wide = np.flatnonzero(np.diff(t) >= 0.5 * (t[1] - t[0])) + 1
         for ax, y, cols in ((ax_r, rew, wide), (ax_s, score, slice(None))):
@@ -88,13 +108,13 @@ def main(argv=None) -> int:
             ax.fill_between(t[cols], m - s, m + s, color=line.get_color(), alpha=0.2)
         print(f"| {mode} | {len(runs)} | {int(t[-1])} | {score[:, -1].mean():.3f} +- {score[:, -1].std():.3f} | "
               f"{np.nanmean(rew[:, wide[-1]]):.3f} +- {np.nanstd(rew[:, wide[-1]]):.3f} |")
-    ax_r.set(xlabel="timesteps", ylabel="reward per agent step", title="training reward (episodes ended in each interval)")
-    ax_s.set(xlabel="timesteps", ylabel="mean composite score (lower is better)",
+    ax_r.set(xlabel="env steps", ylabel="reward per env step", title="training reward (episodes ended in each interval)")
+    ax_s.set(xlabel="env steps", ylabel="mean composite score (lower is better)",
              title="validation score (6 envelope scenarios)")
     for ax in (ax_r, ax_s):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle("Learning curves, mean +- sd over seeds (validation at timestep 0: the untrained policy, about the residual base)")
+    fig.suptitle("Learning curves, mean +- sd over seeds (validation at step 0: the untrained policy, about the residual base)")
     fig.tight_layout()
     with atomic_path(args.out) as tmp:
         fig.savefig(tmp, dpi=110, format="png")

@@ -45,8 +45,12 @@ def test_every_controller_same_interface(smoke_run):
         assert state is None
         a2, _ = ctrl.predict(obs, state=None, episode_start=np.array([True]), deterministic=True)
         np.testing.assert_allclose(a, a2)
-        batch, _ = ctrl.predict(np.stack([obs, obs, obs]))
-        assert batch.shape == (3, 2)
+        if getattr(ctrl, "stepwise", False):  # a held decision or a latched gate: one observation per step
+            with pytest.raises(ValueError, match="one observation per env step, not a batch"):
+                ctrl.predict(np.stack([obs, obs, obs]))
+        else:
+            batch, _ = ctrl.predict(np.stack([obs, obs, obs]))
+            assert batch.shape == (3, 2)
         for _ in range(5):
             obs, r, term, trunc, info = env.step(ctrl.predict(obs)[0])
             assert np.isfinite(r) and not term

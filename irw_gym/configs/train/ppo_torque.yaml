@@ -2,7 +2,7 @@
 # (cant-deficiency stiffness schedule, agents/controllers.py): policy action 0 = classical; the
 # residual's authority is +-3 kN m (action_scale 0.2) on top (see agents/pretrained/README.md).
 # RL Zoo layout: 'default:' merged with the section of the env id (yaml.safe_load; nothing is evaluated).
-# Keys: see agents/train.py.  Shipped policy agents/pretrained/learned_torque.* (README there).
+# Keys: see agents/train.py.  Not the shipped policy's config (agents/pretrained/README.md).
 default:
   algo: ppo
   policy: MlpPolicy

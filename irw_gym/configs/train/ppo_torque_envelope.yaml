@@ -6,9 +6,9 @@
 # wheelset of the pair nears its flange (residual_flange_fade_m: from 2.5 mm to 4.5 mm of
 # measured lateral displacement; flange contact begins at 5-6.5 mm, where the base acts
 # alone), and priced in the reward (residual_penalty 0.05 x mean(gated action^2): a residual
-# is used only where it earns more than that). The shipped
-# agents/pretrained/learned_torque.zip is the median of the seeds run with this file
-# (agents/pretrained/README.md).
+# is used only where it earns more than that). Its seeds were the shipped learned_torque until
+# 2026-12-25 (agents/pretrained/README.md, "Earlier policies"); the shipped one is now trained with
+# ppo_torque_setpoint_band6.yaml.
 default:
   algo: ppo
   policy: MlpPolicy
