@@ -3,8 +3,8 @@
 env steps, mean +- sd over the seeds of each action mode, from the runs' validation.jsonl
 (agents/validation.py). A policy that decides every n env steps (``residual_hold_steps`` in the
 run's config.yaml) counts n env steps per SB3 timestep and its reward per decision is divided
-by n, so that runs of either kind share both axes. Writes docs/figures/learning_curves.png (refuses to overwrite without
---force) and prints the table of the last evaluation.
+by n, so that runs of either kind share both axes. Writes docs/figures/learning_curves.png
+(refuses to overwrite without --force) and prints the table of the last evaluation.
 
     python scripts/learning_curves.py --runs torque=runs/env_torque_s0,runs/env_torque_s1,... \\
                                       --runs stiffness=runs/env_stiffness_s0,... [--out PATH] [--force]
