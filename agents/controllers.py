@@ -938,6 +938,7 @@ def regate(src, dst, changes: Mapping[str, Any]) -> "sb3io.PolicyFile":
         sb3io.embed(tmp, config, pf.normalization)
     return sb3io.read_policy_file(dst)
 
+
 def main(argv=None) -> int:
     """``python -m agents.controllers gate MODEL.zip NEW.zip --set KEY=VALUE [...]``: a copy of a
     residual policy under another gate (:func:`regate`; VALUE is YAML: 6.0, true, null, [0.004, 0.006])."""
