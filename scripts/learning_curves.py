@@ -3,7 +3,8 @@
 env steps, mean +- sd over the seeds of each action mode, from the runs' validation.jsonl
 (agents/validation.py). A policy that decides every n env steps (``residual_hold_steps`` in the
 run's config.yaml) counts n env steps per SB3 timestep and its reward per decision is divided
-by n, so that runs of either kind share both axes. Writes docs/figures/learning_curves.png
+by n, so that runs of either kind share both axes. A run continued with ``irw-train --resume``
+is drawn with the runs it continued (``stages``). Writes docs/figures/learning_curves.png
 (refuses to overwrite without --force) and prints the table of the last evaluation.
 
     python scripts/learning_curves.py --runs torque=runs/env_torque_s0,runs/env_torque_s1,... \\
@@ -21,11 +22,33 @@ import numpy as np
 OUT = Path(__file__).resolve().parents[1] / "docs" / "figures" / "learning_curves.png"
 
 
+def stages(run: Path) -> list[Path]:
+    """The run folders of a training continued with ``irw-train --resume``, oldest first: the
+    shipped layout's ``<run>/resumed_from/`` (scripts/ship_seeds.py), else the run folder of the
+    model named by ``resumed_from`` in the run's train_info.json if it is one (has a
+    validation.jsonl), else the run alone."""
+    if (run / "resumed_from").is_dir():
+        return stages(run / "resumed_from") + [run]
+    info = run / "train_info.json"
+    src = json.loads(info.read_text()).get("resumed_from") if info.is_file() else None
+    if src and (Path(src).parent / "validation.jsonl").is_file():
+        return stages(Path(src).parent) + [run]
+    return [run]
+
+
 def read(run: Path) -> list[dict]:
-    p = run / "validation.jsonl"
-    if not p.is_file():
-        raise SystemExit(f"learning_curves: error: {p} not found (a run of irw-train with a validation section)")
-    return [json.loads(line) for line in p.read_text().splitlines() if line.strip()]
+    """The validation lines of a run and of the runs it continued, in order of timesteps."""
+    out: list[dict] = []
+    for stage in stages(run):
+        p = stage / "validation.jsonl"
+        if not p.is_file():
+            raise SystemExit(f"learning_curves: error: {p} not found (a run of irw-train with a validation section)")
+        for line in p.read_text().splitlines():
+            if line.strip():
+                doc = json.loads(line)
+                if not out or doc["timesteps"] > out[-1]["timesteps"]:
+                    out.append(doc)
+    return out
 
 
 def hold_steps(run: Path) -> int:
@@ -40,21 +63,25 @@ def hold_steps(run: Path) -> int:
 
 def reward_per_step(run: Path, bins: np.ndarray) -> np.ndarray:
     """Training reward per agent step of the episodes that ended in each interval (bins[i-1],
-    bins[i]] of timesteps (SB3 Monitor files of the run; the envs step in lockstep, so an
+    bins[i]] of timesteps (SB3 Monitor files of the run and of the runs it continued, each
+    continuation counted from its predecessor's last timestep; the envs step in lockstep, so an
     episode's end is n_envs x its env's cumulative steps). Per step, so that episodes of
     different lengths (short ones end first) do not bias it. NaN where no episode ended."""
     import csv
 
-    files = sorted((run / "monitor").glob("*.monitor.csv"))
-    if not files:
-        raise SystemExit(f"learning_curves: error: no monitor files in {run / 'monitor'}")
     ends, rs, ls = [], [], []
-    for f in files:
-        rows = list(csv.DictReader(line for line in f.read_text().splitlines() if not line.startswith("#")))
-        cum = np.cumsum([int(r["l"]) for r in rows]) * len(files)
-        ends += list(cum)
-        rs += [float(r["r"]) for r in rows]
-        ls += [int(r["l"]) for r in rows]
+    start = 0
+    for stage in stages(run):
+        files = sorted((stage / "monitor").glob("*.monitor.csv"))
+        if not files:
+            raise SystemExit(f"learning_curves: error: no monitor files in {stage / 'monitor'}")
+        for f in files:
+            rows = list(csv.DictReader(line for line in f.read_text().splitlines() if not line.startswith("#")))
+            cum = np.cumsum([int(r["l"]) for r in rows]) * len(files)
+            ends += list(start + cum)
+            rs += [float(r["r"]) for r in rows]
+            ls += [int(r["l"]) for r in rows]
+        start = read(stage)[-1]["timesteps"]
     ends, rs, ls = np.array(ends), np.array(rs), np.array(ls)
     out = np.full(len(bins), np.nan)
     for i in range(1, len(bins)):

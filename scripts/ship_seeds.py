@@ -5,7 +5,8 @@ median seed.
 For each mode, the runs ``<log-folder>/<mode>_s<seed>`` (irw-train with a ``validation``
 section) are copied to ``agents/pretrained/seeds/learned_<mode>_s<seed>.zip`` (the policy) and
 ``agents/pretrained/seeds/learned_<mode>_s<seed>/`` (``validation.jsonl``, ``train_info.json``,
-``command.txt``, ``config.yaml``, ``monitor/``: the learning curve and how it was made). The seeds are ranked
+``command.txt``, ``config.yaml``, ``monitor/``: the learning curve and how it was made; a run
+continued with ``irw-train --resume`` brings the run it continued as ``resumed_from/``). The seeds are ranked
 by the mean validation score of their final evaluation (validation scenarios, not the
 envelope suite); the median one is copied to ``agents/pretrained/learned_<mode>.zip``. Never a
 pick of the best. Existing files are replaced only with ``--force``::
@@ -26,11 +27,42 @@ PRETRAINED = ROOT / "agents" / "pretrained"
 FILES = ("validation.jsonl", "train_info.json", "config.yaml")
 
 
-def portable_command(text: str) -> str:
-    """The run's irw-train command without the machine's paths: the log folder as ``runs/envelope``
-    and no ``# cwd`` / ``# python`` lines."""
-    line = text.splitlines()[0]
-    return re.sub(r"--log-folder \S+", "--log-folder runs/envelope", line) + "\n"
+def portable_command(text: str, log_folder: str = "runs/envelope", resume: str | None = None) -> str:
+    """The run's irw-train command without the machine's paths: the log folder as ``log_folder``,
+    a ``--resume`` model as ``resume`` (the predecessor's model.zip under its own portable log
+    folder) and no ``# cwd`` / ``# python`` lines."""
+    line = re.sub(r"--log-folder \S+", f"--log-folder {log_folder}", text.splitlines()[0])
+    if resume is not None:
+        line = re.sub(r"--resume \S+", f"--resume {resume}", line)
+    return line + "\n"
+
+
+def predecessor(run: Path) -> Path | None:
+    """The run folder a run continued (``irw-train --resume <run>/model.zip``), if it is one."""
+    info = run / "train_info.json"
+    src = json.loads(info.read_text()).get("resumed_from") if info.is_file() else None
+    return Path(src).parent if src and (Path(src).parent / "validation.jsonl").is_file() else None
+
+
+def copy_run(src: Path, dst: Path) -> str:
+    """Copy a run's record (FILES, command.txt, monitor/) to ``dst``, and the run it continued,
+    if any, to ``dst/resumed_from`` (recursively); return the log folder its command now names
+    (``runs/envelope`` for a run from scratch, ``runs/envelope_c<k>`` for its k-th continuation)."""
+    dst.mkdir(parents=True, exist_ok=True)
+    prev = predecessor(src)
+    if prev is None:
+        folder, resume = "runs/envelope", None
+    else:
+        prev_folder = copy_run(prev, dst / "resumed_from")
+        k = int(prev_folder.rsplit("_c", 1)[1]) + 1 if "_c" in prev_folder else 1
+        folder, resume = f"runs/envelope_c{k}", f"{prev_folder}/{prev.name}/model.zip"
+    (dst / "command.txt").write_text(portable_command((src / "command.txt").read_text(), folder, resume))
+    for f in FILES:
+        if (src / f).is_file():
+            shutil.copyfile(src / f, dst / f)
+    if (src / "monitor").is_dir():
+        shutil.copytree(src / "monitor", dst / "monitor", dirs_exist_ok=True)
+    return folder
 
 
 def scrub_zip(src: Path, dst: Path) -> None:
@@ -78,6 +110,7 @@ def main(argv=None) -> int:
         median = ranked[(len(ranked) - 1) // 2]
         plan.append((mode, runs, scores, median))
     targets = [PRETRAINED / "seeds" / f"learned_{m}_s{seed_of(p)}.zip" for m, rs, _, _ in plan for p in rs]
+    targets += [PRETRAINED / "seeds" / f"learned_{m}_s{seed_of(p)}" for m, rs, _, _ in plan for p in rs]
     targets += [PRETRAINED / f"learned_{m}.zip" for m, *_ in plan]
     if not args.force and any(t.exists() for t in targets):
         print(f"ship_seeds: error: {[str(t.relative_to(ROOT)) for t in targets if t.exists()]} exist; pass --force "
@@ -86,14 +119,10 @@ def main(argv=None) -> int:
     for mode, runs, scores, median in plan:
         for p in runs:
             name = f"learned_{mode}_s{seed_of(p)}"
-            (PRETRAINED / "seeds" / name).mkdir(parents=True, exist_ok=True)
+            if (PRETRAINED / "seeds" / name).is_dir():
+                shutil.rmtree(PRETRAINED / "seeds" / name)  # the replaced seed's record (a target: --force)
+            copy_run(p, PRETRAINED / "seeds" / name)
             scrub_zip(p / "model.zip", PRETRAINED / "seeds" / f"{name}.zip")
-            (PRETRAINED / "seeds" / name / "command.txt").write_text(portable_command((p / "command.txt").read_text()))
-            for f in FILES:
-                if (p / f).is_file():
-                    shutil.copyfile(p / f, PRETRAINED / "seeds" / name / f)
-            if (p / "monitor").is_dir():
-                shutil.copytree(p / "monitor", PRETRAINED / "seeds" / name / "monitor", dirs_exist_ok=True)
             print(f"{name}: final validation score {scores[p]:.4f}" + ("  <- median: shipped as "
                                                                          f"learned_{mode}.zip" if p == median else ""))
         scrub_zip(median / "model.zip", PRETRAINED / f"learned_{mode}.zip")

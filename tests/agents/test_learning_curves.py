@@ -34,3 +34,29 @@ def test_seeds_of_one_mode_must_share_the_hold(tmp_path, capsys):
     a, b = _run(tmp_path / "a", 25, -100.0), _run(tmp_path / "b", 5, -20.0)
     assert lc.main(["--runs", f"m={a},{b}", "--out", str(tmp_path / "f.png")]) == 2
     assert "different residual_hold_steps [5, 25]" in capsys.readouterr().err
+
+
+def test_a_continued_run_is_drawn_after_the_run_it_continued(tmp_path, capsys):
+    lc = load_script("learning_curves")
+    first = _run(tmp_path / "first", None, -4.0)   # validation at 0, 100, 200; 20 episodes of 10 steps
+    second = tmp_path / "second"
+    second.mkdir()
+    (second / "train_info.json").write_text(json.dumps({"resumed_from": str(first / "model.zip")}))
+    rows = [{"timesteps": t, "score_mean": 3.0, "wear_total_N": 1.0} for t in (300, 400)]
+    (second / "validation.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    (second / "monitor").mkdir()
+    ep = "\n".join("-20.0,10,0.0" for _ in range(20))   # -2 per step, ending at 210 ... 400
+    (second / "monitor" / "0.monitor.csv").write_text('#{"t_start": 0}\nr,l,t\n' + ep + "\n")
+    assert lc.stages(second) == [first, second]
+    assert [r["timesteps"] for r in lc.read(second)] == [0, 100, 200, 300, 400]
+    rew = lc.reward_per_step(second, [0, 100, 200, 300, 400])
+    assert list(rew[1:]) == [-4.0, -4.0, -2.0, -2.0]   # the second run's episodes counted from 200
+    # the shipped layout: the earlier run as <run>/resumed_from/, whatever train_info says
+    shipped = tmp_path / "shipped"
+    (second / "train_info.json").write_text(json.dumps({"resumed_from": "gone/model.zip"}))
+    import shutil
+    shutil.copytree(second, shipped)
+    shutil.copytree(first, shipped / "resumed_from")
+    assert lc.stages(shipped) == [shipped / "resumed_from", shipped]
+    assert lc.main(["--runs", f"m={shipped}", "--out", str(tmp_path / "f.png")]) == 0
+    assert "| m | 1 | 400 | 3.000 +- 0.000 | -2.000 +- 0.000 |" in capsys.readouterr().out

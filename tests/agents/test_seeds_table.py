@@ -68,6 +68,10 @@ def test_shipped_files_carry_no_machine_path(tmp_path):
     assert ship.portable_command("irw-train --config c.yaml --seed 1 --log-folder /some/abs/dir --run-name x\n"
                                  "# cwd: /some/where\n") == \
         "irw-train --config c.yaml --seed 1 --log-folder runs/envelope --run-name x\n"
+    assert ship.portable_command("irw-train --config c.yaml --seed 11 --resume /abs/r/x/model.zip --log-folder /abs/d "
+                                 "--run-name x\n", "runs/envelope_c1", "runs/envelope/x/model.zip") == \
+        "irw-train --config c.yaml --seed 11 --resume runs/envelope/x/model.zip --log-folder runs/envelope_c1 " \
+        "--run-name x\n"
     src, dst = tmp_path / "a.zip", tmp_path / "b.zip"
     with zipfile.ZipFile(src, "w") as z:
         z.writestr("data", json.dumps({"tensorboard_log": "/some/abs/dir/tb", "gamma": 0.99}))
@@ -76,6 +80,27 @@ def test_shipped_files_carry_no_machine_path(tmp_path):
     with zipfile.ZipFile(dst) as z:
         assert json.loads(z.read("data")) == {"tensorboard_log": None, "gamma": 0.99}
         assert z.read("policy.pth") == b"\x00\x01"
+
+
+def test_a_continued_run_is_shipped_with_the_run_it_continued(tmp_path):
+    ship = load_script("ship_seeds")
+    first, second = tmp_path / "a" / "torque_s0", tmp_path / "b" / "torque_s0"
+    for run, cmd, info in ((first, "--log-folder a", {"resumed_from": None}),
+                           (second, f"--resume {first}/model.zip --log-folder b",
+                            {"resumed_from": str(first / "model.zip")})):
+        (run / "monitor").mkdir(parents=True)
+        (run / "monitor" / "0.monitor.csv").write_text("r,l,t\n")
+        (run / "validation.jsonl").write_text('{"timesteps": 0, "score_mean": 1.0}\n')
+        (run / "train_info.json").write_text(json.dumps(info))
+        (run / "command.txt").write_text(f"irw-train --config c.yaml {cmd} --run-name torque_s0\n# cwd: /x\n")
+    dst = tmp_path / "shipped"
+    assert ship.copy_run(second, dst) == "runs/envelope_c1"
+    assert (dst / "command.txt").read_text() == ("irw-train --config c.yaml --resume runs/envelope/torque_s0/model.zip "
+                                                 "--log-folder runs/envelope_c1 --run-name torque_s0\n")
+    assert (dst / "resumed_from" / "command.txt").read_text() == \
+        "irw-train --config c.yaml --log-folder runs/envelope --run-name torque_s0\n"
+    assert (dst / "resumed_from" / "monitor" / "0.monitor.csv").is_file()
+    assert not (dst / "resumed_from" / "resumed_from").exists()
 
 
 @pytest.mark.parametrize("mode", ["torque", "stiffness"])
