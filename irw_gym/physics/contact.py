@@ -335,7 +335,10 @@ def wheel_rail_kernel(
         out_ws[k, OS_CURV] = kappa
         out_ws[k, OS_V] = vc0 * tx + vc1 * ty
         out_ws[k, OS_LATVEL] = vc0 * nx + vc1 * ny
-        if not (abs(lat) < prm[P_LATLIMIT]):
+        # the guard on the offset from the actual (irregular) centre line: the design line's
+        # offset includes the track's own alignment irregularity (FRA class 1, 1-80 m: about
+        # 30 mm RMS, 0.1 m peaks), which a wheelset on its rails follows
+        if not (abs(lat - _tv(tr, TR_ALIGN, ti, tf)) < prm[P_LATLIMIT]):
             status = STATUS_LATERAL
         # creep-damper accumulators are reset per wheelset below
         gainprm[ws_i[k, SI_LATACT], 2] = 0.0

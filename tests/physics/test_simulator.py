@@ -75,6 +75,24 @@ def test_divergence_ends_the_run_with_an_explicit_flag():
     assert sim.step(5) is False and "lateral" in sim.divergence_reason and sim.divergence_kind == "lateral"
 
 
+def test_the_divergence_guard_measures_from_the_irregular_track_not_the_design_line():
+    # FRA class 1's alignment (wavelengths 1-80 m) reaches several centimetres, 0.1 m at its peaks
+    # (a held-out envelope draw's R 119 m curve at 10 km/h ended as "diverged" at 0.1 m with every
+    # wheelset within 5.5 mm of its rails). With the guard tightened to 20 mm, a train that follows
+    # its rails on such a track runs on; thrown off them it still stops (the test above).
+    p = VehicleParams().replace(**{"simulation.divergence_lateral_m": 0.02})
+    sc = Scenario(track="tangent", tangent_m=140.0, speed_kmh=60.0, irregularity="fra-1", seed=3)
+    sim = Simulator.from_scenario(sc, params=p, coupling="coupled")
+    irr = sim.track.irregularities
+    run = (irr.s > 40.0) & (irr.s < 100.0)
+    assert np.abs(irr.alignment_m[run]).max() > 0.04  # the design line is far from the rails
+    worst = 0.0
+    while sim.wheelset_s()[0] < 100.0:
+        assert sim.step(200), sim.divergence_reason
+        worst = max(worst, float(np.abs(sim.lateral_displacements()).max()))
+    assert worst < 0.01  # on its rails all the way
+
+
 def test_mirror_symmetry_left_and_right_curves():
     res = {}
     for hand in ("left", "right"):
