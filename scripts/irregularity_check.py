@@ -3,7 +3,8 @@
 
 For every level of irw_gym.physics.track: standard deviation of the synthesized gauge and
 cross-level deviations (wavelengths 1-80 m) and, per kilometre, the narrowest gauge and the
-largest |cross-level|, averaged over seeds; for the FRA classes beside the limits of the US
+largest |cross-level|, averaged over seeds, and the same for the alignment (the plan-view
+shift of the track centre line, which the divergence guard measures from); for the FRA classes beside the limits of the US
 Track Safety Standards, 49 CFR 213.53 (gauge: 4 ft 8 in minimum for every class, i.e. at most
 12.7 mm narrow; maximum by class) and 213.63 (cross-level deviation on tangent track by class).
 Also the same numbers for the gauge spectrum of the FRA form 4 k A_v Wc^2/((W^2+Wc^2)(W^2+Ws^2))
@@ -33,10 +34,11 @@ def per_km_stats(level: str, seeds: int) -> dict[str, float]:
     rows = []
     for seed in range(seeds):
         irr = synthesize_irregularities(level, 1000.0, seed=seed, taper_m=0.0)
-        rows.append((irr.gauge_m.std(), irr.gauge_m.min(), irr.cross_level_m.std(), np.abs(irr.cross_level_m).max()))
-    g_sd, g_min, x_sd, x_max = (1e3 * float(np.mean(c)) for c in zip(*rows))
+        rows.append((irr.gauge_m.std(), irr.gauge_m.min(), irr.cross_level_m.std(), np.abs(irr.cross_level_m).max(),
+                     irr.alignment_m.std(), np.abs(irr.alignment_m).max()))
+    g_sd, g_min, x_sd, x_max, a_sd, a_max = (1e3 * float(np.mean(c)) for c in zip(*rows))
     return {"gauge_sigma_mm": g_sd, "gauge_narrowest_mm": g_min, "cross_level_sigma_mm": x_sd,
-            "cross_level_max_mm": x_max}
+            "cross_level_max_mm": x_max, "alignment_sigma_mm": a_sd, "alignment_max_mm": a_max}
 
 
 def rejected_fra_gauge(level: str, seeds: int, length_m: float = 1000.0, ds: float = 0.1) -> tuple[float, float]:
@@ -63,14 +65,15 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=20)
     args = ap.parse_args()
     print(f"{'level':9s} {'gauge sd':>9s} {'narrowest/km':>13s} {'213.53':>7s} {'x-level sd':>11s} "
-          f"{'max/km':>7s} {'213.63':>7s}   [mm]")
+          f"{'max/km':>7s} {'213.63':>7s} {'align sd':>9s} {'max/km':>7s}   [mm]")
     for level in IRREGULARITY_LEVELS[1:]:
         st = per_km_stats(level, args.seeds)
         cls = int(level[-1]) if level.startswith("fra") else None
         lim_g = f"{-GAUGE_NARROW_LIMIT_MM:7.1f}" if cls else f"{'':7s}"
         lim_x = f"{CROSS_LEVEL_LIMIT_MM[cls]:7.1f}" if cls else f"{'':7s}"
         print(f"{level:9s} {st['gauge_sigma_mm']:9.2f} {st['gauge_narrowest_mm']:13.1f} {lim_g} "
-              f"{st['cross_level_sigma_mm']:11.2f} {st['cross_level_max_mm']:7.1f} {lim_x}")
+              f"{st['cross_level_sigma_mm']:11.2f} {st['cross_level_max_mm']:7.1f} {lim_x} "
+              f"{st['alignment_sigma_mm']:9.2f} {st['alignment_max_mm']:7.1f}")
     print("\nthe FRA form 4 k A_v Wc^2/((W^2+Wc^2)(W^2+Ws^2)) applied to gauge (not used):")
     for c in range(1, 7):
         sd, mn = rejected_fra_gauge(f"fra-{c}", args.seeds)

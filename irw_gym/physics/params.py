@@ -180,7 +180,8 @@ class SimulationParams:
         "its springs all sit at the axle's x, so without it the frame's pitch would be free",
     )
     frame_pitch_damping_Nms_per_rad: float = _f(2e4, 0.0, 1e8, "(project choice)")
-    divergence_lateral_m: float = _f(0.1, 0.01, 1.0, "divergence guard: |wheelset lateral| beyond this ends the run")
+    divergence_lateral_m: float = _f(0.1, 0.01, 1.0, "divergence guard: a wheelset this far from its rails, "
+                                     "or its carrier from the actual (irregular) track centre line, ends the run")
 
 
 @dataclass(frozen=True)
