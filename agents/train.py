@@ -112,6 +112,7 @@ import argparse
 import copy
 import functools
 import inspect
+import json
 import math
 import os
 import platform
@@ -722,6 +723,15 @@ class _Interrupt:
     def release(old):
         for sig, h in old.items():
             signal.signal(sig, h)
+
+
+def predecessor_run(run_dir: Path) -> Path | None:
+    """The run folder that a run continued (``--resume <run>/model.zip``, recorded as
+    ``resumed_from`` in its train_info.json), if that is a run folder with a validation record
+    (``validation.jsonl``); the path as recorded, relative to where the training ran."""
+    info = Path(run_dir) / "train_info.json"
+    src = json.loads(info.read_text()).get("resumed_from") if info.is_file() else None
+    return Path(src).parent if src and (Path(src).parent / "validation.jsonl").is_file() else None
 
 
 def train(cfg: dict, run_dir: Path, args, argv_list, resume: "sb3io.PolicyFile | None" = None) -> int:

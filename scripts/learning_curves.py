@@ -27,13 +27,12 @@ def stages(run: Path) -> list[Path]:
     shipped layout's ``<run>/resumed_from/`` (scripts/ship_seeds.py), else the run folder of the
     model named by ``resumed_from`` in the run's train_info.json if it is one (has a
     validation.jsonl), else the run alone."""
+    from agents.train import predecessor_run
+
     if (run / "resumed_from").is_dir():
         return stages(run / "resumed_from") + [run]
-    info = run / "train_info.json"
-    src = json.loads(info.read_text()).get("resumed_from") if info.is_file() else None
-    if src and (Path(src).parent / "validation.jsonl").is_file():
-        return stages(Path(src).parent) + [run]
-    return [run]
+    prev = predecessor_run(run)
+    return [run] if prev is None else stages(prev) + [run]
 
 
 def read(run: Path) -> list[dict]:

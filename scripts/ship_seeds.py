@@ -37,19 +37,14 @@ def portable_command(text: str, log_folder: str = "runs/envelope", resume: str |
     return line + "\n"
 
 
-def predecessor(run: Path) -> Path | None:
-    """The run folder a run continued (``irw-train --resume <run>/model.zip``), if it is one."""
-    info = run / "train_info.json"
-    src = json.loads(info.read_text()).get("resumed_from") if info.is_file() else None
-    return Path(src).parent if src and (Path(src).parent / "validation.jsonl").is_file() else None
-
-
 def copy_run(src: Path, dst: Path) -> str:
     """Copy a run's record (FILES, command.txt, monitor/) to ``dst``, and the run it continued,
     if any, to ``dst/resumed_from`` (recursively); return the log folder its command now names
     (``runs/envelope`` for a run from scratch, ``runs/envelope_c<k>`` for its k-th continuation)."""
     dst.mkdir(parents=True, exist_ok=True)
-    prev = predecessor(src)
+    from agents.train import predecessor_run
+
+    prev = predecessor_run(src)
     if prev is None:
         folder, resume = "runs/envelope", None
     else:
