@@ -25,6 +25,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 PRETRAINED = ROOT / "agents" / "pretrained"
 FILES = ("validation.jsonl", "train_info.json", "config.yaml")
+#: what copy_run writes into a seed folder (glob patterns), at its top and under resumed_from/
+RECORD = (*FILES, "command.txt", "monitor/*.monitor.csv")
+RECORD_PATTERNS = (*RECORD, *(f"resumed_from/**/{pat}" for pat in RECORD))
 
 
 def portable_command(text: str, log_folder: str = "runs/envelope", resume: str | None = None) -> str:
@@ -91,6 +94,8 @@ def main(argv=None) -> int:
     ap.add_argument("--mode", action="append", required=True, help="torque, stiffness (repeatable)")
     ap.add_argument("--force", action="store_true")
     args = ap.parse_args(argv)
+    from irw_gym.cli.outputs import owned_files
+
     plan = []
     for mode in args.mode:
         runs = sorted((p for p in args.log_folder.glob(f"{mode}_s*") if re.fullmatch(rf"{mode}_s\d+", p.name)),
@@ -114,8 +119,8 @@ def main(argv=None) -> int:
     for mode, runs, scores, median in plan:
         for p in runs:
             name = f"learned_{mode}_s{seed_of(p)}"
-            if (PRETRAINED / "seeds" / name).is_dir():
-                shutil.rmtree(PRETRAINED / "seeds" / name)  # the replaced seed's record (a target: --force)
+            for f in owned_files(PRETRAINED / "seeds" / name, RECORD_PATTERNS):
+                f.unlink()  # the replaced seed's record (a --force target); other files stay
             copy_run(p, PRETRAINED / "seeds" / name)
             scrub_zip(p / "model.zip", PRETRAINED / "seeds" / f"{name}.zip")
             print(f"{name}: final validation score {scores[p]:.4f}" + ("  <- median: shipped as "

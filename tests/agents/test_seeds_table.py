@@ -103,6 +103,37 @@ def test_a_continued_run_is_shipped_with_the_run_it_continued(tmp_path):
     assert not (dst / "resumed_from" / "resumed_from").exists()
 
 
+def test_shipping_again_replaces_only_the_tools_own_files(tmp_path, monkeypatch):
+    ship = load_script("ship_seeds")
+    monkeypatch.setattr(ship, "ROOT", tmp_path)
+    monkeypatch.setattr(ship, "PRETRAINED", tmp_path / "pretrained")
+    logs = tmp_path / "runs"
+    for seed, score in enumerate((2.0, 1.0, 3.0)):
+        run = logs / f"torque_s{seed}"
+        (run / "monitor").mkdir(parents=True)
+        (run / "monitor" / "0.monitor.csv").write_text("r,l,t\n")
+        (run / "validation.jsonl").write_text(json.dumps({"timesteps": 0, "score_mean": score}) + "\n")
+        (run / "train_info.json").write_text(json.dumps({"resumed_from": None}))
+        (run / "command.txt").write_text(f"irw-train --config c.yaml --seed {seed} --log-folder runs\n")
+        with zipfile.ZipFile(run / "model.zip", "w") as z:
+            z.writestr("data", json.dumps({"tensorboard_log": "/abs/tb"}))
+    seed0 = tmp_path / "pretrained" / "seeds" / "learned_torque_s0"
+    (seed0 / "resumed_from" / "monitor").mkdir(parents=True)  # an earlier shipping's continued run
+    (seed0 / "resumed_from" / "validation.jsonl").write_text("{}\n")
+    (seed0 / "resumed_from" / "monitor" / "0.monitor.csv").write_text("r,l,t\n")
+    (seed0 / "notes.txt").write_text("a user's file")
+    args = ["--log-folder", str(logs), "--mode", "torque"]
+    assert ship.main(args) == 2  # the earlier seed folder is a target: --force needed
+    assert (seed0 / "resumed_from" / "validation.jsonl").is_file()
+    assert ship.main(args + ["--force"]) == 0
+    assert not (seed0 / "resumed_from" / "validation.jsonl").exists()  # no stale predecessor
+    assert not (seed0 / "resumed_from" / "monitor" / "0.monitor.csv").exists()
+    assert (seed0 / "notes.txt").read_text() == "a user's file"
+    assert (seed0 / "validation.jsonl").is_file() and (seed0 / "command.txt").is_file()
+    with zipfile.ZipFile(tmp_path / "pretrained" / "learned_torque.zip") as z:  # the median: seed 0
+        assert json.loads(z.read("data"))["tensorboard_log"] is None
+
+
 @pytest.mark.parametrize("mode", ["torque", "stiffness"])
 def test_shipped_seeds_are_complete(mode):
     seeds = sorted((REPO / "agents" / "pretrained" / "seeds").glob(f"learned_{mode}_s*.zip"))
