@@ -389,11 +389,14 @@ def evaluate_one(scenario, controller, seed: int = 0, record: bool = True, env_o
     ctrl = make_controller(controller)
     sc = resolve_scenario(scenario)
     # an evaluation episode runs to the end of the scenario's track, however slow the train
-    # (a 5 km/h curve of the envelope takes three minutes): no time limit unless overridden
+    # (a 5 km/h corner of the envelope takes 152 s, its slowest S-curve 182 s): no time limit
+    # unless overridden, neither the env's own nor the registered TimeLimit of gymnasium.make
+    # (6000 steps, 120 s at 50 Hz; -1 leaves the wrapper out, so an overridden
+    # max_episode_time_s is the env's to end, with its own termination reason)
     kwargs = {**ctrl.env_kwargs, "max_episode_time_s": None, **dict(env_overrides or {})}
     if vehicle is not None:
         kwargs["vehicle"] = vehicle
-    env = gym.make("irw_gym/CoupledBogie-v0", scenario=sc, **kwargs)
+    env = gym.make("irw_gym/CoupledBogie-v0", scenario=sc, max_episode_steps=-1, **kwargs)
     u = env.unwrapped
     ctrl.check_vehicle(u.vehicle)
     recorders: list[History] = []

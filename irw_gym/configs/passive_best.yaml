@@ -7,28 +7,28 @@ results:
     vehicle: three_car
     k_psi_N_m_per_rad: 82791.13293846027
     k_psi_over_eq7: 0.19098300562505255
-    score: 4.957720494382791
+    score: 4.973460104988516
     evaluations: 13
   d10ed53040549899:
     name: corner01
     vehicle: three_car
     k_psi_N_m_per_rad: 0.0
     k_psi_over_eq7: 0.0
-    score: 9.253396377443972
+    score: 9.285903820636891
     evaluations: 13
   bc8e4b6c1c922482:
     name: corner02
     vehicle: three_car
     k_psi_N_m_per_rad: 143269.65554462236
     k_psi_over_eq7: 0.3304951684997056
-    score: 4.746408976310001
+    score: 4.734835623796817
     evaluations: 13
   f2022e627bf42bf0:
     name: corner03
     vehicle: three_car
     k_psi_N_m_per_rad: 102335.46824615882
     k_psi_over_eq7: 0.2360679774997897
-    score: 7.033311726391125
+    score: 7.0524334460148355
     evaluations: 13
   fef1cc8a256ec951:
     name: corner04
@@ -61,30 +61,30 @@ results:
   ee455de34c691d73:
     name: corner08
     vehicle: three_car
-    k_psi_N_m_per_rad: 0.0
-    k_psi_over_eq7: 0.0
-    score: 8.7021234233068
+    k_psi_N_m_per_rad: 1300499.9999999998
+    k_psi_over_eq7: 3.0
+    score: 8.671323091680868
     evaluations: 13
   4207874e79405dfd:
     name: corner09
     vehicle: three_car
     k_psi_N_m_per_rad: 567458.8670615397
     k_psi_over_eq7: 1.3090169943749475
-    score: 11.77909065391934
+    score: 11.817992649746973
     evaluations: 13
   b4c35774e5dcc342:
     name: corner10
     vehicle: three_car
     k_psi_N_m_per_rad: 0.0
     k_psi_over_eq7: 0.0
-    score: 9.820368550248313
+    score: 9.751176902928906
     evaluations: 13
   22508cb9b92a6f83:
     name: corner11
     vehicle: three_car
     k_psi_N_m_per_rad: 650249.9999999999
     k_psi_over_eq7: 1.5
-    score: 13.322765054455779
+    score: 13.30273411671348
     evaluations: 13
   ef6b529809cb5fc3:
     name: corner12
@@ -173,9 +173,9 @@ results:
   5038b3b515e8d175:
     name: env02
     vehicle: three_car
-    k_psi_N_m_per_rad: 0.0
-    k_psi_over_eq7: 0.0
-    score: 8.071091422233053
+    k_psi_N_m_per_rad: 390149.99999999994
+    k_psi_over_eq7: 0.9
+    score: 6.6936690833676415
     evaluations: 13
   3a9ce78ff5243102:
     name: env03
@@ -455,7 +455,7 @@ results:
     vehicle: three_car
     k_psi_N_m_per_rad: 160180.34445537758
     k_psi_over_eq7: 0.36950483150029434
-    score: 17.688221241272007
+    score: 17.6892314672842
     evaluations: 13
   31bf380725333bf2:
     name: env43

@@ -244,6 +244,20 @@ def test_the_evaluation_records_what_irw_sim_records():
     assert [a["coupled_bogie"] for a in res["actuators"]] == ["I", "II"]
 
 
+def test_a_slow_scenario_runs_to_the_end_of_its_track_past_the_registered_time_limit():
+    """An evaluation episode runs to the end of the track however slow the train: a 180 m
+    tangent at 4 km/h takes about 6 600 control steps at 50 Hz (the vehicle starts on the track),
+    beyond the 6000 steps (120 s) registered with gymnasium.make, whose TimeLimit cut every such
+    run short at 6000 steps without a termination reason before 2026-12-25 (the envelope suite's
+    runs at 5 km/h among them)."""
+    from irw_gym import MAX_EPISODE_STEPS
+
+    sc = {"name": "slow_tangent", "track": "tangent", "tangent_m": 180.0, "speed_kmh": 4.0}
+    res = evaluate.evaluate_one(sc, "coupled_eq7", record=False)
+    assert res["termination_reason"] == "end of track"
+    assert res["steps"] > MAX_EPISODE_STEPS + 300
+
+
 def test_five_car_runs_the_passive_and_classical_controllers(tmp_path):
     """--vehicle five_car: 8 IRW wheelsets and 4 couplings in the results and in the plots."""
     import matplotlib
