@@ -82,17 +82,21 @@ def test_shipped_files_carry_no_machine_path(tmp_path):
         assert z.read("policy.pth") == b"\x00\x01"
 
 
+def _run_record(run, score: float, resumed_from, command: str) -> None:
+    """The record irw-train leaves in a run folder, as ship_seeds.py reads it (hand-made)."""
+    (run / "monitor").mkdir(parents=True)
+    (run / "monitor" / "0.monitor.csv").write_text("r,l,t\n")
+    (run / "validation.jsonl").write_text(json.dumps({"timesteps": 0, "score_mean": score}) + "\n")
+    (run / "train_info.json").write_text(json.dumps({"resumed_from": resumed_from}))
+    (run / "command.txt").write_text(command)
+
+
 def test_a_continued_run_is_shipped_with_the_run_it_continued(tmp_path):
     ship = load_script("ship_seeds")
     first, second = tmp_path / "a" / "torque_s0", tmp_path / "b" / "torque_s0"
-    for run, cmd, info in ((first, "--log-folder a", {"resumed_from": None}),
-                           (second, f"--resume {first}/model.zip --log-folder b",
-                            {"resumed_from": str(first / "model.zip")})):
-        (run / "monitor").mkdir(parents=True)
-        (run / "monitor" / "0.monitor.csv").write_text("r,l,t\n")
-        (run / "validation.jsonl").write_text('{"timesteps": 0, "score_mean": 1.0}\n')
-        (run / "train_info.json").write_text(json.dumps(info))
-        (run / "command.txt").write_text(f"irw-train --config c.yaml {cmd} --run-name torque_s0\n# cwd: /x\n")
+    for run, cmd, src in ((first, "--log-folder a", None),
+                          (second, f"--resume {first}/model.zip --log-folder b", str(first / "model.zip"))):
+        _run_record(run, 1.0, src, f"irw-train --config c.yaml {cmd} --run-name torque_s0\n# cwd: /x\n")
     dst = tmp_path / "shipped"
     assert ship.copy_run(second, dst) == "runs/envelope_c1"
     assert (dst / "command.txt").read_text() == ("irw-train --config c.yaml --resume runs/envelope/torque_s0/model.zip "
@@ -110,11 +114,7 @@ def test_shipping_again_replaces_only_the_tools_own_files(tmp_path, monkeypatch)
     logs = tmp_path / "runs"
     for seed, score in enumerate((2.0, 1.0, 3.0)):
         run = logs / f"torque_s{seed}"
-        (run / "monitor").mkdir(parents=True)
-        (run / "monitor" / "0.monitor.csv").write_text("r,l,t\n")
-        (run / "validation.jsonl").write_text(json.dumps({"timesteps": 0, "score_mean": score}) + "\n")
-        (run / "train_info.json").write_text(json.dumps({"resumed_from": None}))
-        (run / "command.txt").write_text(f"irw-train --config c.yaml --seed {seed} --log-folder runs\n")
+        _run_record(run, score, None, f"irw-train --config c.yaml --seed {seed} --log-folder runs\n")
         with zipfile.ZipFile(run / "model.zip", "w") as z:
             z.writestr("data", json.dumps({"tensorboard_log": "/abs/tb"}))
     seed0 = tmp_path / "pretrained" / "seeds" / "learned_torque_s0"
