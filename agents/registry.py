@@ -220,9 +220,9 @@ for _name, _what in (("learned_torque", "shipped PPO setpoint residual on `feedb
                                         "+-20 mrad, on curves, only while the pair is latched at one flange with its attack "
                                         "angle in 6-12 mrad), torque mode, trained on the envelope: the median of 3 seeds "
                                         "(agents/pretrained/README.md)"),
-                     ("learned_stiffness", "shipped PPO residual on `feedback_stiffness` (+-0.3 x eq. 7, on curves, off "
-                                           "near the flange), stiffness mode, trained on the envelope: the median "
-                                           "of 3 seeds")):
+                     ("learned_stiffness", "shipped PPO setpoint residual on `feedback_stiffness` (the same gate and "
+                                           "+-20 mrad setpoints, held by the commanded stiffness), stiffness mode, "
+                                           "trained on the envelope: the median of 3 seeds")):
     _factory, _kwargs = _learned(_name)
     register_controller(_name, _factory, _what, _kwargs, kind="learned")
 _BUILTIN = dict(_REGISTRY)

@@ -168,7 +168,7 @@ def main(argv=None) -> int:
             return "coupled_eq7"
         if isinstance(r, str):
             return os.path.basename(r)
-        return f"setpoint {r:+g} mrad" + (" (feedback)" if r == 0 else "")
+        return f"setpoint {r:+g} mrad" + (f" ({config['residual_base']})" if r == 0 else "")
 
     out = []
     with ProcessPoolExecutor(args.workers) as pool:

@@ -666,6 +666,38 @@ def test_a_setpoint_residual_holds_what_an_action_residual_cannot():
         twin.set_setpoint([np.nan, 0.0])
 
 
+def test_a_stiffness_setpoint_is_held_where_the_stiffness_range_allows_and_stops_at_its_bound():
+    """The setpoint residual over feedback_stiffness (semi-active, no spring; the shipped
+    learned_stiffness's structure): on the circular part of paper_curve a setpoint toward the
+    spring-free state (+10 mrad, a softer stiffness) and a small one against it (-5 mrad, a
+    stiffer one inside the 0 .. 3 x eq. 7 range) are held pair by pair; one that needs more than
+    the range (-20 mrad) ends with the command at its upper bound and the pair short of the
+    setpoint, since a stiffness can only resist the relative yaw; the zero setpoint is the base
+    bit for bit."""
+    def run(action, **kw):
+        base = R.make_controller("feedback_stiffness")
+        env = C.ResidualWrapper(gym.make("irw_gym/CoupledBogie-v0", scenario="paper_curve", sensor_noise_std=0.0,
+                                         **base.env_kwargs), base, gate=C.ResidualGate(curves_only=True), **kw)
+        obs, _ = env.reset(seed=0)
+        errs, cmds = [], []
+        for _ in range(700):  # into the circular curve (100 m at 40 km/h, from 50 m)
+            obs, *_ = env.step(np.asarray(action, dtype=float))
+            errs.append(_relative_yaw_error(env, obs))
+            cmds.append(env.unwrapped.sim.command.copy())
+        return np.array(errs)[-50:].mean(axis=0), np.array(cmds), env.unwrapped.sim.command_range()
+
+    plain, cmd0, _ = run([0.0, 0.0], scale=0.2)
+    zero, cmd1, _ = run([0.0, 0.0], setpoint_rad=0.02)
+    held, cmd2, (lo, hi) = run([0.5, -0.25], setpoint_rad=0.02)
+    short, cmd3, _ = run([-1.0, -1.0], setpoint_rad=0.02)
+    assert np.abs(plain).max() < 0.5e-3  # feedback_stiffness holds radial
+    np.testing.assert_array_equal(cmd1, cmd0)
+    np.testing.assert_allclose(held - plain, [0.01, -0.005], atol=0.5e-3)
+    assert cmd2[-50:, 0].mean() < cmd0[-50:, 0].mean() < cmd2[-50:, 1].mean() < hi  # softer / stiffer
+    np.testing.assert_array_equal(cmd3[-50:], hi)  # the whole range used ...
+    assert np.all(short > -0.012) and np.all(short < -0.003)  # ... and the pair short of -20 mrad
+
+
 def test_a_held_residual_is_its_env_steps_and_the_policy_holds_it_too():
     """residual_hold_steps n: one wrapper step = n env steps with the same policy action (the
     base acting on each), reward = their sum (penalty included), the same trajectory as n

@@ -110,7 +110,7 @@ class _Serial:
     (["--setpoints-mrad=30"], "each must be within +-20 mrad"),
     (["--config", "configs/train/ppo_torque_envelope.yaml"], "needs residual_base and residual_setpoint_rad"),
     (["--scenarios", "nowhere"], "['nowhere'] not in"),
-    (["--policies", "learned_stiffness"], "not a setpoint residual"),
+    (["--policies", "feedback"], "not a setpoint residual"),
 ])
 def test_bad_arguments_exit_2_naming_the_field(args, message, capsys):
     kick = load_script("setpoint_kick")

@@ -1,20 +1,22 @@
 algo: ppo
 policy: MlpPolicy
 n_envs: 8
-total_timesteps: 300000
+total_timesteps: 24000
 seed: 2
-checkpoint_freq: 100000
+checkpoint_freq: 0
 validation:
-  every_steps: 75000
+  every_steps: 8000
   scenarios: 6
 torch_threads: 1
+num_threads: 1
 residual_base: feedback_stiffness
 residual_curves_only: true
-residual_flange_fade_m:
-- 0.0025
-- 0.0045
+residual_flange_lock: true
+residual_flange_lock_alpha_mrad: 6.0
+residual_flange_lock_alpha_max_mrad: 12.0
 residual_penalty: 0.05
-action_scale: 0.2
+residual_hold_steps: 25
+residual_setpoint_rad: 0.02
 normalize:
   norm_obs: true
   norm_reward: true
@@ -24,14 +26,14 @@ policy_kwargs:
   - 128
   - 128
   activation_fn: tanh
-  log_std_init: -2.0
+  log_std_init: 0.0
   ortho_init: true
 hyperparams:
   learning_rate: 0.0003
-  n_steps: 512
-  batch_size: 512
-  n_epochs: 8
-  gamma: 0.995
+  n_steps: 32
+  batch_size: 64
+  n_epochs: 10
+  gamma: 0.9
   gae_lambda: 0.95
   clip_range: 0.2
   ent_coef: 0.0
