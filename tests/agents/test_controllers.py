@@ -619,6 +619,23 @@ def _relative_yaw_error(env, obs):
     return val["coupling_relative_yaw"] - 2.0 * b * val["curvature"]
 
 
+def _held_residual_run(base_name, action, **kw):
+    """A constant residual ``action`` over the registry controller ``base_name`` on paper_curve
+    (sensor noise off, curves-only gate, ResidualWrapper ``kw``) for 700 steps, into the circular
+    curve (100 m at 40 km/h, from 50 m): the relative yaw error per pair averaged over the last
+    50 steps [rad], the coupling commands of every step, the env and its last observation."""
+    base = R.make_controller(base_name)
+    env = C.ResidualWrapper(gym.make("irw_gym/CoupledBogie-v0", scenario="paper_curve", sensor_noise_std=0.0,
+                                     **base.env_kwargs), base, gate=C.ResidualGate(curves_only=True), **kw)
+    obs, _ = env.reset(seed=0)
+    errs, cmds = [], []
+    for _ in range(700):
+        obs, *_ = env.step(np.asarray(action, dtype=float))
+        errs.append(_relative_yaw_error(env, obs))
+        cmds.append(env.unwrapped.sim.command.copy())
+    return np.array(errs)[-50:].mean(axis=0), np.array(cmds), env, obs
+
+
 def test_a_setpoint_residual_holds_what_an_action_residual_cannot():
     """On the circular part of paper_curve the feedback PI's integral cancels a constant
     residual added to its action (the pair stays radial), while a constant setpoint residual
@@ -626,16 +643,7 @@ def test_a_setpoint_residual_holds_what_an_action_residual_cannot():
     pair; the zero setpoint is feedback bit for bit; the learned policy reproduces the
     wrapper's action."""
     def run(action, **kw):
-        base = R.make_controller("feedback")
-        env = C.ResidualWrapper(gym.make("irw_gym/CoupledBogie-v0", scenario="paper_curve", sensor_noise_std=0.0,
-                                         **base.env_kwargs), base, gate=C.ResidualGate(curves_only=True), **kw)
-        obs, _ = env.reset(seed=0)
-        errs, cmds = [], []
-        for _ in range(700):  # into the circular curve (100 m at 40 km/h, from 50 m)
-            obs, *_ = env.step(np.asarray(action, dtype=float))
-            errs.append(_relative_yaw_error(env, obs))
-            cmds.append(env.unwrapped.sim.command.copy())
-        return np.array(errs)[-50:].mean(axis=0), np.array(cmds), env, obs
+        return _held_residual_run("feedback", action, **kw)
 
     plain, cmd0, *_ = run([0.0, 0.0], scale=0.2)
     pushed, cmd1, *_ = run([1.0, 1.0], scale=0.2)  # +3 kN m on both couplings, held
@@ -675,16 +683,8 @@ def test_a_stiffness_setpoint_is_held_where_the_stiffness_range_allows_and_stops
     setpoint, since a stiffness can only resist the relative yaw; the zero setpoint is the base
     bit for bit."""
     def run(action, **kw):
-        base = R.make_controller("feedback_stiffness")
-        env = C.ResidualWrapper(gym.make("irw_gym/CoupledBogie-v0", scenario="paper_curve", sensor_noise_std=0.0,
-                                         **base.env_kwargs), base, gate=C.ResidualGate(curves_only=True), **kw)
-        obs, _ = env.reset(seed=0)
-        errs, cmds = [], []
-        for _ in range(700):  # into the circular curve (100 m at 40 km/h, from 50 m)
-            obs, *_ = env.step(np.asarray(action, dtype=float))
-            errs.append(_relative_yaw_error(env, obs))
-            cmds.append(env.unwrapped.sim.command.copy())
-        return np.array(errs)[-50:].mean(axis=0), np.array(cmds), env.unwrapped.sim.command_range()
+        err, cmds, env, _ = _held_residual_run("feedback_stiffness", action, **kw)
+        return err, cmds, env.unwrapped.sim.command_range()
 
     plain, cmd0, _ = run([0.0, 0.0], scale=0.2)
     zero, cmd1, _ = run([0.0, 0.0], setpoint_rad=0.02)
