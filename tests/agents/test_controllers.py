@@ -688,7 +688,7 @@ def test_a_stiffness_setpoint_is_held_where_the_stiffness_range_allows_and_stops
 
     plain, cmd0, _ = run([0.0, 0.0], scale=0.2)
     zero, cmd1, _ = run([0.0, 0.0], setpoint_rad=0.02)
-    held, cmd2, (lo, hi) = run([0.5, -0.25], setpoint_rad=0.02)
+    held, cmd2, (_, hi) = run([0.5, -0.25], setpoint_rad=0.02)
     short, cmd3, _ = run([-1.0, -1.0], setpoint_rad=0.02)
     assert np.abs(plain).max() < 0.5e-3  # feedback_stiffness holds radial
     np.testing.assert_array_equal(cmd1, cmd0)

@@ -2,8 +2,9 @@
 # `feedback_stiffness` (agents/feedback.py, no passive spring: coupling single_axle): the same
 # latched flange gate and 6-12 mrad attack-angle band, the same +-20 mrad relative-yaw setpoints
 # held for 25 decisions, here reached by the semi-active coupling stiffness instead of a torque
-# (the stiffness can hold a setpoint only where the plant's own yaw moment pushes toward it:
-# scripts/setpoint_kick.py on this file, docs/control.md). Everything else as the torque file.
+# (a stiffness only resists the relative yaw: it holds a setpoint only where the plant's own yaw
+# moment pushes the pair beyond it; scripts/setpoint_kick.py on this file, docs/control.md
+# section 11). Everything else as the torque file.
 default:
   algo: ppo
   policy: MlpPolicy
